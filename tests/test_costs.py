@@ -1,0 +1,52 @@
+import math
+
+import torch
+
+from torch_mppi.costs import CappedQuadratic, ControlQuadratic, EnergyError, QuadraticState, TipDistance, swingup_cost
+from torch_mppi.lqr import dare, discretize, linearize, upright_lqr_value
+from torch_mppi.systems import Acrobot, CartPole
+
+F64 = torch.float64
+
+
+def test_quadratic_state_wraps_angles_and_composes():
+    ac = Acrobot(dtype=F64)
+    q = QuadraticState(ac, [1.0, 0.0, 2.0, 0.0])
+    x = torch.tensor([[math.pi + 0.1 - 2 * math.pi, 0.0, 0.2, 0.0]], dtype=F64)
+    torch.testing.assert_close(q.running(x, torch.zeros(1, 1, dtype=F64)), torch.tensor([0.01 + 2 * 0.04], dtype=F64))
+    total = 2.0 * q + ControlQuadratic(1, 4.0, dtype=F64)
+    u = torch.tensor([[3.0]], dtype=F64)
+    torch.testing.assert_close(total.running(x, u), torch.tensor([2 * 0.09 + 0.5 * 4 * 9], dtype=F64))
+    assert float(total.terminal(x)) == 0.0  # a running term has no terminal part
+
+
+def test_capped_quadratic_and_energy_terms():
+    ac = Acrobot(dtype=F64)
+    capped = CappedQuadratic(ac, torch.eye(4, dtype=F64) * 100, cap=5.0)
+    assert float(capped.terminal(ac.hanging())) == 5.0
+    assert float(capped.terminal(ac.upright())) == 0.0
+    energy = EnergyError(ac)
+    assert float(energy.terminal(ac.upright())) == 0.0
+    assert float(energy.terminal(ac.hanging())) == 4.0  # E = -E*, relative error -2
+    tip = TipDistance(ac)
+    assert float(tip.running(ac.hanging(), torch.zeros(1, dtype=F64))) == 16.0
+
+
+def test_upright_lqr_value_solves_the_riccati_equation():
+    cp = CartPole(dtype=F64)
+    A, B = linearize(cp, cp.upright())
+    Ad, Bd = discretize(A, B, 0.01)
+    Q, R = torch.eye(4, dtype=F64) * 0.01, torch.eye(1, dtype=F64) * 0.01
+    P = dare(Ad, Bd, Q, R)
+    residual = Ad.T @ P @ Ad - Ad.T @ P @ Bd @ torch.linalg.solve(R + Bd.T @ P @ Bd, Bd.T @ P @ Ad) + Q - P
+    assert float(residual.abs().max()) < 1e-8 * float(P.abs().max())
+    torch.testing.assert_close(upright_lqr_value(cp, torch.eye(4, dtype=F64), torch.eye(1, dtype=F64)), P)
+
+
+def test_swingup_cost_is_zero_only_at_the_upright():
+    for system in (Acrobot(dtype=F64), CartPole(dtype=F64)):
+        cost = swingup_cost(system)
+        u = torch.zeros(system.nu, dtype=F64)
+        assert float(cost.running(system.upright(), u)) < 1e-12
+        assert float(cost.terminal(system.upright())) < 1e-12
+        assert float(cost.running(system.hanging(), u)) > 1.0

@@ -1,0 +1,120 @@
+import math
+
+import pytest
+import torch
+from lagrange import acrobot_lagrangian, cartpole_lagrangian, euler_lagrange_accel
+
+from torch_mppi.integrators import rk4
+from torch_mppi.systems import Acrobot, CartPole, Pendulum, TwoLinkArm
+
+F64 = torch.float64
+
+
+def random_states(n, scale=3.0):
+    g = torch.Generator().manual_seed(1)
+    return scale * (2 * torch.rand(n, 4, generator=g, dtype=F64) - 1)
+
+
+def test_cartpole_matches_euler_lagrange():
+    p = dict(m1=1.3, m2=0.7, l=0.9, g=9.81)
+    system = CartPole(dtype=F64, **p)
+    lagrangian = cartpole_lagrangian(**p)
+    xs, us = random_states(120), 20 * torch.randn(120, 1, dtype=F64)
+    batched = system.dynamics(xs, us)
+    for x, u, xdot in zip(xs, us, batched):
+        ref = euler_lagrange_accel(lagrangian, x[[0, 2]], x[[1, 3]], torch.stack((u[0], torch.zeros((), dtype=F64))))
+        torch.testing.assert_close(xdot[[1, 3]], ref, rtol=0, atol=1e-9)
+        torch.testing.assert_close(xdot[[0, 2]], x[[1, 3]])
+
+
+@pytest.mark.parametrize("actuated", ["elbow", "both"])
+def test_acrobot_matches_euler_lagrange(actuated):
+    p = dict(m1=1.2, m2=0.8, l1=1.1, lc1=0.6, lc2=0.4, I1=0.5, I2=0.2, g=9.81)
+    system = Acrobot(actuated=actuated, dtype=F64, l2=1.0, **p)
+    lagrangian = acrobot_lagrangian(**p)
+    xs = random_states(110)
+    us = 10 * torch.randn(110, system.nu, dtype=F64)
+    batched = system.dynamics(xs, us)
+    for x, u, xdot in zip(xs, us, batched):
+        force = torch.stack((torch.zeros((), dtype=F64), u[0])) if actuated == "elbow" else u
+        ref = euler_lagrange_accel(lagrangian, x[[0, 2]], x[[1, 3]], force)
+        torch.testing.assert_close(xdot[[1, 3]], ref, rtol=0, atol=1e-9)
+
+
+def test_two_link_arm_is_fully_actuated_acrobot():
+    arm = TwoLinkArm(dtype=F64)
+    assert arm.nu == 2 and arm.actuated == "both"
+    x = random_states(5)
+    u = torch.randn(5, 2, dtype=F64)
+    torch.testing.assert_close(arm.dynamics(x, u), Acrobot(actuated="both", dtype=F64).dynamics(x, u))
+
+
+@pytest.mark.parametrize("system", [CartPole(dtype=F64), Acrobot(dtype=F64), TwoLinkArm(dtype=F64), Pendulum(dtype=F64)])
+def test_control_affine_form(system):
+    x = torch.randn(7, 3, system.nx, dtype=F64)
+    u = torch.randn(7, 3, system.nu, dtype=F64)
+    G = system.G(x)
+    assert G.shape == (7, 3, system.nx, system.nu)
+    torch.testing.assert_close(system.f(x) + (G @ u.unsqueeze(-1)).squeeze(-1), system.dynamics(x, u))
+    torch.testing.assert_close(system.B(x), G)
+
+
+@pytest.mark.parametrize("system", [CartPole(dtype=F64), Acrobot(dtype=F64), Pendulum(dtype=F64)])
+def test_rk4_conserves_energy_without_control(system):
+    g = torch.Generator().manual_seed(3)
+    x = 1.5 * torch.randn(4, system.nx, generator=g, dtype=F64)
+    u = torch.zeros(4, system.nu, dtype=F64)
+    e0 = system.energy(x)
+    scale = torch.maximum(e0.abs(), torch.tensor(float(system.energy(system.upright())), dtype=F64).abs())
+    for _ in range(10_000):  # 10 s at dt = 1e-3
+        x = rk4(system, x, u, 1e-3)
+    assert float(((system.energy(x) - e0).abs() / scale).max()) < 1e-4
+
+
+def test_per_rollout_and_per_episode_parameters_broadcast():
+    E, K = 3, 5
+    masses = torch.tensor([0.5, 1.0, 2.0], dtype=F64)
+    batched = Acrobot(dtype=F64).replace(m2=masses[:, None])  # (E, 1) against x (E, K, nx)
+    x = random_states(E * K).reshape(E, K, 4)
+    u = torch.randn(E, K, 1, dtype=F64)
+    out = batched.dynamics(x, u)
+    for e in range(E):
+        single = Acrobot(dtype=F64, m2=float(masses[e]))
+        torch.testing.assert_close(out[e], single.dynamics(x[e], u[e]))
+
+
+def test_geometry_and_energy_at_rest_states():
+    cp, ac = CartPole(dtype=F64), Acrobot(dtype=F64)
+    torch.testing.assert_close(cp.tip(cp.hanging()), torch.tensor([0.0, -1.0], dtype=F64))
+    torch.testing.assert_close(cp.tip(cp.upright()), torch.tensor([0.0, 1.0], dtype=F64), atol=1e-12, rtol=0)
+    torch.testing.assert_close(ac.tip(ac.upright()), torch.tensor([0.0, 2.0], dtype=F64), atol=1e-12, rtol=0)
+    assert cp.max_tip_height == pytest.approx(1.0) and ac.max_tip_height == pytest.approx(2.0)
+    # upright potential energy: m1 g lc1 + m2 g (l1 + lc2) = 9.81 * (0.5 + 1.5)
+    assert float(ac.energy(ac.upright())) == pytest.approx(9.81 * 2.0)
+    assert float(cp.energy(cp.upright())) == pytest.approx(9.81)
+    # both rest states are equilibria
+    for s in (cp, ac):
+        for x in (s.hanging(), s.upright()):
+            assert float(s.f(x).abs().max()) < 1e-12
+
+
+def test_state_error_wraps_angles():
+    ac = Acrobot(dtype=F64)
+    x = torch.tensor([math.pi + 2 * math.pi + 0.1, 5.0, -0.2 - 4 * math.pi, 0.0], dtype=F64)
+    e = ac.state_error(x, ac.upright())
+    torch.testing.assert_close(e, torch.tensor([0.1, 5.0, -0.2, 0.0], dtype=F64))
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: CartPole(m1=-1.0), "m1"),
+        (lambda: Acrobot(l1=0.0), "l1"),
+        (lambda: Acrobot(actuated="shoulder"), "actuated"),
+        (lambda: CartPole(mass=1.0), "mass"),
+        (lambda: CartPole(u_min=5.0, u_max=1.0), "u_min"),
+    ],
+)
+def test_bad_parameters_are_refused(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()

@@ -1,0 +1,221 @@
+"""The shared machinery of sampling controllers: the plan as knots, sampling, clamping, the rollout, the shift.
+
+A variant implements two methods (after hydrax's design): :meth:`SamplingController.perturb`, which draws
+the perturbations of the plan's knots, and :meth:`SamplingController.update`, which turns the rolled-out
+costs into a new plan. Everything else (receding horizon, bounds, diagnostics) lives here once.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields
+
+import torch
+from torch import Tensor
+
+from torch_mppi import _checks
+from torch_mppi.costs import Cost
+from torch_mppi.integrators import get_integrator
+from torch_mppi.noise import GaussianNoise
+from torch_mppi.rollout import rollout
+from torch_mppi.systems.base import ControlAffineSystem
+
+
+@dataclass
+class Diagnostics:
+    """What one command did; every entry has the batch shape of the state (``()`` for one episode).
+
+    ``ess``: effective sample size ``1 / sum w_k^2``; ``free_energy``: ``-lambda log mean_k exp(-S_k/lambda)``;
+    ``min_cost``, ``mean_cost``: over the finite samples; ``clamped``: share of sampled knot values that hit a
+    bound; ``temperature``: the lambda used; ``nonfinite``: samples with a non-finite rollout; ``kept_plan``:
+    1 where every sample was non-finite and the previous plan was kept; ``wall_time``: seconds (a float).
+    """
+
+    ess: Tensor
+    free_energy: Tensor
+    min_cost: Tensor
+    mean_cost: Tensor
+    clamped: Tensor
+    temperature: Tensor
+    nonfinite: Tensor
+    kept_plan: Tensor
+    wall_time: float = 0.0
+
+    def as_dict(self) -> dict[str, Tensor | float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass
+class Samples:
+    """One command's samples: ``knots (..., K, N, nu)`` (clamped), ``eps`` = knots - plan, and the rollout."""
+
+    knots: Tensor
+    eps: Tensor
+    cost: Tensor  # (..., K) state part of S
+    states: Tensor | None  # (..., K, T + 1, nx) when kept
+    clamped: Tensor  # (...) share of sampled knot values that hit a bound
+
+
+class SamplingController:
+    """Receding-horizon sampling control over a plan of ``horizon`` knots spaced ``dt`` apart.
+
+    Args:
+        model: the controller's model of the system.
+        cost: running and terminal cost.
+        noise: the distribution of the knot perturbations, ``N(0, Sigma)``.
+        num_samples: K, rollouts per command.
+        horizon: N, knots in the plan (the horizon spans ``horizon * dt`` seconds).
+        dt: planning step, the time between knots (s).
+        control_dt: the time between commands (s); the plan is shifted by this much after each command.
+            Defaults to ``dt``; may be shorter (knots coarser than the control period).
+        substeps: model integration steps per knot.
+        interpolation: ``"hold"`` (knots held) or ``"linear"`` (interpolated between knots).
+        integrator: ``"euler"`` (Algorithm 1), ``"semi_implicit_euler"`` or ``"rk4"``.
+        u_min, u_max: control bounds (default: the model's); sampled controls are clamped to them.
+        u_init: value given to knots that enter the horizon at its end.
+        keep_nominal, keep_zero: make sample 0 the current plan and sample 1 the zero control.
+        keep_states: keep the sampled state trajectories (for recording) in :attr:`last_samples`.
+        seed: seed of the controller's own ``torch.Generator``.
+    """
+
+    def __init__(
+        self,
+        model: ControlAffineSystem,
+        cost: Cost,
+        noise: GaussianNoise,
+        num_samples: int = 1024,
+        horizon: int = 10,
+        dt: float = 0.05,
+        control_dt: float | None = None,
+        substeps: int = 1,
+        interpolation: str = "hold",
+        integrator: str = "rk4",
+        u_min: Tensor | float | None = None,
+        u_max: Tensor | float | None = None,
+        u_init: float = 0.0,
+        keep_nominal: bool = True,
+        keep_zero: bool = True,
+        keep_states: bool = False,
+        seed: int = 0,
+    ) -> None:
+        self.num_samples = _checks.at_least("num_samples", num_samples, 1)
+        self.horizon = _checks.at_least("horizon", horizon, 1)
+        self.dt = _checks.positive("dt", dt)
+        self.control_dt = _checks.positive("control_dt", self.dt if control_dt is None else control_dt)
+        if self.control_dt > self.horizon * self.dt:
+            raise ValueError(
+                f"control_dt={self.control_dt} is not accepted: it must be <= horizon * dt = {self.horizon * self.dt}"
+            )
+        self.substeps = _checks.at_least("substeps", substeps, 1)
+        self.interpolation = _checks.one_of("interpolation", interpolation, ("hold", "linear"))
+        self.integrator = get_integrator(integrator)
+        if noise.nu != model.nu:
+            raise ValueError(f"noise has nu={noise.nu}: the model's nu={model.nu} is required")
+        self.model, self.cost = model, cost
+        self.noise = noise.to(device=model.device, dtype=model.dtype)
+        as_t = lambda v, d: d if v is None else torch.as_tensor(v, dtype=model.dtype, device=model.device).expand(model.nu)  # noqa: E731
+        self.u_min, self.u_max = as_t(u_min, model.u_min), as_t(u_max, model.u_max)
+        _checks.bounds("u_min", self.u_min, "u_max", self.u_max)
+        self.u_init = float(u_init)
+        self.keep_nominal, self.keep_zero, self.keep_states = keep_nominal, keep_zero, keep_states
+        self.generator = torch.Generator(device=model.device).manual_seed(seed)
+        self.step_dt = self.dt / self.substeps
+        self.knot_to_step = self._interpolation_matrix()  # (N * substeps, N)
+        self.shift_matrix = self._shift_matrix()  # (N, N + 1)
+        self.plan: Tensor | None = None
+        self.last_samples: Samples | None = None
+        self.kept_plan_count = 0
+
+    # -- the plan ---------------------------------------------------------------------------------
+    def _interpolation_matrix(self) -> Tensor:
+        n, s = self.horizon, self.substeps
+        idx = torch.arange(n * s, dtype=torch.float64) / s  # time of each model step in knots
+        W = torch.zeros(n * s, n, dtype=torch.float64)
+        lo = idx.floor().long()
+        if self.interpolation == "hold":
+            W[torch.arange(n * s), lo] = 1.0
+        else:
+            frac = idx - lo
+            hi = (lo + 1).clamp(max=n - 1)
+            W[torch.arange(n * s), lo] += 1.0 - frac
+            W[torch.arange(n * s), hi] += frac
+        return W.to(dtype=self.model.dtype, device=self.model.device)
+
+    def _shift_matrix(self) -> Tensor:
+        """Linear resampling of the knots at ``i + control_dt / dt``; index ``N`` stands for ``u_init``."""
+        n = self.horizon
+        pos = torch.arange(n, dtype=torch.float64) + self.control_dt / self.dt
+        lo = pos.floor().long().clamp(max=n)
+        frac = pos - lo
+        hi = (lo + 1).clamp(max=n)
+        M = torch.zeros(n, n + 1, dtype=torch.float64)
+        M[torch.arange(n), lo] += 1.0 - frac
+        M[torch.arange(n), hi] += frac
+        return M.to(dtype=self.model.dtype, device=self.model.device)
+
+    def reset(self, batch_shape: tuple[int, ...] = (), plan: Tensor | None = None) -> None:
+        """Start a new episode: the plan becomes ``plan`` or ``u_init`` everywhere, shape ``(*batch, N, nu)``."""
+        shape = (*batch_shape, self.horizon, self.model.nu)
+        if plan is None:
+            plan = torch.full(shape, self.u_init, dtype=self.model.dtype, device=self.model.device)
+        self.plan = torch.clamp(plan.expand(shape).clone(), self.u_min, self.u_max)
+        self.kept_plan_count = 0
+
+    def shift(self) -> None:
+        """Advance the plan by ``control_dt`` (the warm start of the next command)."""
+        assert self.plan is not None
+        tail = torch.full_like(self.plan[..., :1, :], self.u_init)
+        self.plan = torch.einsum("nm,...mu->...nu", self.shift_matrix, torch.cat((self.plan, tail), dim=-2))
+
+    def knots_to_controls(self, knots: Tensor) -> Tensor:
+        """Controls at every model step, ``(..., N, nu)`` -> ``(..., N * substeps, nu)``."""
+        if self.substeps == 1 and self.interpolation == "hold":
+            return knots
+        return torch.einsum("tn,...nu->...tu", self.knot_to_step, knots)
+
+    # -- one command ------------------------------------------------------------------------------
+    def perturb(self, plan: Tensor) -> Tensor:
+        """Perturbations of the knots, ``(..., K, N, nu)``, before clamping."""
+        raise NotImplementedError
+
+    def update(self, plan: Tensor, samples: Samples) -> tuple[Tensor, dict[str, Tensor]]:
+        """The new plan from the samples, and this variant's diagnostics."""
+        raise NotImplementedError
+
+    def sample_and_rollout(self, x: Tensor) -> Samples:
+        """Perturb the plan, clamp, and roll all samples out from ``x``."""
+        assert self.plan is not None
+        plan = self.plan.unsqueeze(-3)
+        eps = self.perturb(self.plan)
+        if self.keep_nominal:
+            eps[..., 0, :, :] = 0.0
+        if self.keep_zero and self.num_samples > 1:
+            eps[..., 1, :, :] = -self.plan
+        wanted = plan + eps
+        knots = torch.clamp(wanted, self.u_min, self.u_max)
+        clamped = (knots != wanted).to(knots.dtype).mean(dim=(-3, -2, -1))
+        result = rollout(
+            self.model, self.integrator, x, self.knots_to_controls(knots), self.cost, self.step_dt, self.keep_states
+        )
+        return Samples(knots=knots, eps=knots - plan, cost=result.cost, states=result.states, clamped=clamped)
+
+    def command(self, x: Tensor) -> tuple[Tensor, Diagnostics]:
+        """The control to apply now, ``(..., nu)``, for the state ``x (..., nx)``, and its diagnostics.
+
+        Samples, rolls out, updates the plan, takes its first value and shifts the plan by ``control_dt``.
+        """
+        start = time.perf_counter()
+        _checks.last_dim("x", x, self.model.nx)
+        if x.dtype != self.model.dtype:
+            raise ValueError(f"x has dtype {x.dtype}: the model's dtype {self.model.dtype} is required")
+        if self.plan is None or self.plan.shape[:-2] != x.shape[:-1]:
+            self.reset(tuple(x.shape[:-1]))
+        samples = self.sample_and_rollout(x)
+        new_plan, info = self.update(self.plan, samples)
+        kept = info["kept_plan"]
+        self.kept_plan_count += int(kept.sum())
+        self.plan = torch.clamp(new_plan, self.u_min, self.u_max)
+        u = self.plan[..., 0, :].clone()
+        self.last_samples = samples
+        self.shift()
+        return u, Diagnostics(clamped=samples.clamped, wall_time=time.perf_counter() - start, **info)

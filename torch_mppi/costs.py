@@ -1,0 +1,216 @@
+"""Costs ``S = phi(x_T) + sum_t q(x_t, u_t) dt`` (seed eq. 2.6-2.7), composable with ``+`` and ``*``.
+
+A cost has a running part ``running(x, u)`` (``x (..., nx)``, ``u (..., nu)`` -> ``(...)``), integrated by the
+rollout over the horizon, and a terminal part ``terminal(x)`` (``(..., nx)`` -> ``(...)``). Each state term
+takes a ``stage``: ``"running"``, ``"terminal"`` or ``"both"``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor
+
+from torch_mppi._checks import one_of
+from torch_mppi.lqr import upright_lqr_value
+from torch_mppi.systems.base import ControlAffineSystem
+
+STAGES = ("running", "terminal", "both")
+
+
+class Cost:
+    """Base class: zero running and terminal cost. Add costs with ``+``, scale them with ``w * cost``."""
+
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        """Running cost ``q(x, u)``: ``(..., nx), (..., nu)`` -> ``(...)``."""
+        return x.new_zeros(torch.broadcast_shapes(x.shape[:-1], u.shape[:-1]))
+
+    def terminal(self, x: Tensor) -> Tensor:
+        """Terminal cost ``phi(x)``: ``(..., nx)`` -> ``(...)``."""
+        return x.new_zeros(x.shape[:-1])
+
+    def __add__(self, other: "Cost") -> "Cost":
+        return CostSum([self, other])
+
+    def __mul__(self, weight: float) -> "Cost":
+        return Scaled(self, float(weight))
+
+    __rmul__ = __mul__
+
+
+class CostSum(Cost):
+    """The sum of several costs."""
+
+    def __init__(self, terms: Sequence[Cost]) -> None:
+        self.terms: list[Cost] = []
+        for term in terms:
+            self.terms.extend(term.terms if isinstance(term, CostSum) else [term])
+
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        return sum(term.running(x, u) for term in self.terms)  # type: ignore[return-value]
+
+    def terminal(self, x: Tensor) -> Tensor:
+        return sum(term.terminal(x) for term in self.terms)  # type: ignore[return-value]
+
+    def __repr__(self) -> str:
+        return " + ".join(repr(t) for t in self.terms)
+
+
+class Scaled(Cost):
+    """``weight * cost``."""
+
+    def __init__(self, cost: Cost, weight: float) -> None:
+        self.cost, self.weight = cost, weight
+
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        return self.weight * self.cost.running(x, u)
+
+    def terminal(self, x: Tensor) -> Tensor:
+        return self.weight * self.cost.terminal(x)
+
+    def __repr__(self) -> str:
+        return f"{self.weight:g} * {self.cost!r}"
+
+
+class StateCost(Cost):
+    """A cost ``c(x)`` of the state alone, counted in the running part, the terminal part or both."""
+
+    def __init__(self, stage: str = "running") -> None:
+        self.stage = one_of("stage", stage, STAGES)
+
+    def value(self, x: Tensor) -> Tensor:
+        raise NotImplementedError
+
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        if self.stage == "terminal":
+            return super().running(x, u)
+        value = self.value(x)
+        return value.expand(torch.broadcast_shapes(value.shape, u.shape[:-1]))
+
+    def terminal(self, x: Tensor) -> Tensor:
+        return self.value(x) if self.stage != "running" else super().terminal(x)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(stage={self.stage!r})"
+
+
+def _as_weight_matrix(weights: Tensor | Sequence[float], n: int, dtype: torch.dtype, device) -> Tensor:
+    w = torch.as_tensor(weights, dtype=dtype, device=device)
+    if w.ndim == 1:
+        w = torch.diag(w)
+    if w.shape != (n, n):
+        raise ValueError(f"weights have shape {tuple(w.shape)}: ({n},) or ({n}, {n}) is accepted")
+    return w
+
+
+class QuadraticState(StateCost):
+    """``e^T Q e`` with ``e = x - goal`` and angle components wrapped to ``[-pi, pi)``.
+
+    ``Q`` is given as weights ``(nx,)`` (diagonal) or a matrix ``(nx, nx)``; ``goal`` defaults to the upright.
+    """
+
+    def __init__(
+        self,
+        system: ControlAffineSystem,
+        weights: Tensor | Sequence[float],
+        goal: Tensor | None = None,
+        stage: str = "running",
+    ) -> None:
+        super().__init__(stage)
+        self.system = system
+        self.Q = _as_weight_matrix(weights, system.nx, system.dtype, system.device)
+        self.goal = system.upright() if goal is None else torch.as_tensor(goal, dtype=system.dtype)
+
+    def value(self, x: Tensor) -> Tensor:
+        e = self.system.state_error(x, self.goal)
+        return torch.einsum("...i,ij,...j->...", e, self.Q, e)
+
+
+class CappedQuadratic(QuadraticState):
+    """``min(e^T P e, cap)``: a quadratic (e.g. the LQR value at the goal) that saturates far from the goal.
+
+    Without the cap an LQR-value terminal cost acts as a barrier that keeps a swing-up at the bottom.
+    """
+
+    def __init__(self, system, weights, cap: float, goal: Tensor | None = None, stage: str = "terminal") -> None:
+        super().__init__(system, weights, goal, stage)
+        self.cap = float(cap)
+
+    def value(self, x: Tensor) -> Tensor:
+        return torch.clamp(super().value(x), max=self.cap)
+
+
+class ControlQuadratic(Cost):
+    """The seed's control cost ``1/2 u^T R u`` (eq. 2.7); ``R`` as weights ``(nu,)`` or a matrix."""
+
+    def __init__(self, nu: int, weights: Tensor | Sequence[float] | float, dtype=None, device=None) -> None:
+        dtype = dtype or torch.get_default_dtype()
+        w = torch.as_tensor(weights, dtype=dtype, device=device)
+        self.R = _as_weight_matrix(w.expand(nu) if w.ndim == 0 else w, nu, dtype, device)
+
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        value = 0.5 * torch.einsum("...i,ij,...j->...", u, self.R, u)
+        return value.expand(torch.broadcast_shapes(value.shape, x.shape[:-1]))
+
+
+class EnergyError(StateCost):
+    """``((E(x) - E*) / |E*|)^2``: squared relative error of the total energy to that of the upright, ``E*``."""
+
+    def __init__(self, system: ControlAffineSystem, stage: str = "both") -> None:
+        super().__init__(stage)
+        self.system = system
+        self.target = float(system.energy(system.upright()))
+        self.scale = abs(self.target) if self.target != 0 else 1.0
+
+    def value(self, x: Tensor) -> Tensor:
+        return ((self.system.energy(x) - self.target) / self.scale) ** 2
+
+
+class TipDistance(StateCost):
+    """``|tip(x) - target|^2``, the squared distance of the tip to a target point (default: the top)."""
+
+    def __init__(self, system: ControlAffineSystem, target: Tensor | None = None, stage: str = "running") -> None:
+        super().__init__(stage)
+        self.system = system
+        self.target = system.tip(system.upright()) if target is None else torch.as_tensor(target, dtype=system.dtype)
+
+    def value(self, x: Tensor) -> Tensor:
+        return ((self.system.tip(x) - self.target) ** 2).sum(-1)
+
+
+def swingup_cost(
+    system: ControlAffineSystem,
+    energy: float = 1.0,
+    tip: float = 0.2,
+    control: float = 1e-3,
+    lqr_q: Sequence[float] | None = None,
+    lqr_r: float = 1.0,
+    cap: float = 100.0,
+    state: Sequence[float] | None = None,
+) -> Cost:
+    """The swing-up cost that makes the closed loop succeed (see ``shared/findings-acrobot-swingup.md``)::
+
+        q(x, u) = energy * dE(x)^2 + tip * |tip(x) - top|^2 + control * |u|^2 [+ e^T diag(state) e]
+        phi(x)  = energy * dE(x)^2 + min(e^T P e, cap)
+
+    ``dE`` is the relative energy error to the upright, ``e`` the wrapped error to the upright and ``P`` the
+    LQR value matrix at the upright with ``Q = diag(lqr_q)`` (default 10 on angles and positions, 1 on
+    velocities) and ``R = lqr_r I``. The energy term pumps the swing, the capped LQR value steers the arrival
+    into the basin of the balancing controller.
+    """
+    if lqr_q is None:
+        lqr_q = [1.0 if i in system.velocity_index else 10.0 for i in range(system.nx)]
+    Q = torch.diag(torch.tensor(lqr_q, dtype=torch.float64))
+    R = lqr_r * torch.eye(system.nu, dtype=torch.float64)
+    P = upright_lqr_value(system, Q, R)
+    cost: Cost = (
+        energy * EnergyError(system, stage="both")
+        + tip * TipDistance(system)
+        + ControlQuadratic(system.nu, 2.0 * control, dtype=system.dtype, device=system.device)
+        + CappedQuadratic(system, P, cap=cap)
+    )
+    if state is not None:
+        cost = cost + QuadraticState(system, state)
+    return cost
+

@@ -1,0 +1,53 @@
+"""Discrete steps ``x_{t+1} = step(system, x_t, u_t, dt)`` of a continuous system ``xdot = dynamics(x, u)``.
+
+All take ``x (..., nx)``, ``u (..., nu)`` (broadcastable batch shapes) and return ``(..., nx)``.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+from torch import Tensor
+
+from torch_mppi._checks import one_of
+from torch_mppi.systems.base import ControlAffineSystem
+
+Integrator = Callable[[ControlAffineSystem, Tensor, Tensor, float], Tensor]
+
+
+def euler(system: ControlAffineSystem, x: Tensor, u: Tensor, dt: float) -> Tensor:
+    """Explicit Euler, the step of Algorithm 1: ``x + (f(x) + G(x) u) dt``."""
+    return x + dt * system.dynamics(x, u)
+
+
+def semi_implicit_euler(system: ControlAffineSystem, x: Tensor, u: Tensor, dt: float) -> Tensor:
+    """Symplectic (semi-implicit) Euler: velocities first, then positions with the new velocities.
+
+    Needs ``system.position_index`` / ``velocity_index``; a system without them falls back to explicit Euler.
+    """
+    qi, vi = system.position_index, system.velocity_index
+    if not qi:
+        return euler(system, x, u, dt)
+    xdot = system.dynamics(x, u)
+    x_new = x + dt * xdot  # velocities are now v + dt a
+    v_new = x_new[..., list(vi)]
+    q_new = x[..., list(qi)] + dt * v_new
+    return x_new.index_copy(-1, torch.tensor(qi, device=x.device), q_new)
+
+
+def rk4(system: ControlAffineSystem, x: Tensor, u: Tensor, dt: float) -> Tensor:
+    """Classical fourth-order Runge-Kutta with ``u`` held over the step."""
+    k1 = system.dynamics(x, u)
+    k2 = system.dynamics(x + 0.5 * dt * k1, u)
+    k3 = system.dynamics(x + 0.5 * dt * k2, u)
+    k4 = system.dynamics(x + dt * k3, u)
+    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+INTEGRATORS: dict[str, Integrator] = {"euler": euler, "semi_implicit_euler": semi_implicit_euler, "rk4": rk4}
+
+
+def get_integrator(name: str) -> Integrator:
+    """The integrator called ``name``: one of ``euler``, ``semi_implicit_euler``, ``rk4``."""
+    return INTEGRATORS[one_of("integrator", name, tuple(INTEGRATORS))]

@@ -1,0 +1,61 @@
+"""What an episode achieved: success and swing-up time (shared/conventions.md), energy, effort, smoothness, timing."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from torch_mppi.sim import Episode
+from torch_mppi.systems.base import ControlAffineSystem
+
+UPRIGHT_FRACTION = 0.95  # upright: tip height >= 0.95 of its maximum
+HOLD_SECONDS = 1.0  # success: upright over the whole last second
+
+
+def upright_mask(system: ControlAffineSystem, states: Tensor) -> Tensor:
+    """Whether each state is upright, ``h(x) >= 0.95 max h``: ``(..., nx)`` -> ``(...)`` bool."""
+    return system.tip_height(states) >= UPRIGHT_FRACTION * system.max_tip_height
+
+
+def swingup_time(system: ControlAffineSystem, episode: Episode) -> Tensor:
+    """Earliest time from which the system stays upright until the end, ``(...)``; NaN if it ends down."""
+    up = upright_mask(system, episode.states)  # (..., T + 1)
+    # index of the first state of the final upright run: after the last non-upright state
+    n = up.shape[-1]
+    idx = torch.arange(n, device=up.device).expand_as(up)
+    last_down = torch.where(~up, idx, torch.full_like(idx, -1)).amax(-1)
+    first_up = last_down + 1
+    t = episode.time.to(up.device)
+    t_ext = torch.cat((t, t.new_full((1,), float("nan"))))
+    return t_ext[first_up]
+
+
+def evaluate(system: ControlAffineSystem, episode: Episode) -> dict[str, Tensor | float]:
+    """The metrics of an episode (entries have the episode batch shape).
+
+    - ``success``: upright over the whole last second; ``swingup_time`` (s), NaN where not upright at the end;
+    - ``energy``: ``int |u . qdot_actuated| dt`` (J), with the applied control;
+    - ``effort``: ``int |u|^2 dt``; ``smoothness``: std of successive command differences;
+    - ``cost``: summed running cost times dt; ``final_state``;
+    - ``compute_ms_p50``/``p95`` per command and ``realtime_factor`` (simulated / compute time).
+    """
+    dt = episode.dt
+    t_up = swingup_time(system, episode)
+    duration = float(episode.time[-1])
+    success = torch.isfinite(t_up) & (t_up <= duration - HOLD_SECONDS + 1e-9)
+    velocities = system.actuated_velocity(episode.states[..., :-1, :])
+    power = (episode.applied * velocities).sum(-1).abs()
+    diffs = episode.commands.diff(dim=-2)
+    ct = episode.compute_time
+    return {
+        "success": success,
+        "swingup_time": t_up,
+        "energy": power.sum(-1) * dt,
+        "effort": (episode.applied**2).sum((-1, -2)) * dt,
+        "smoothness": diffs.std(dim=-2).mean(-1) if diffs.shape[-2] > 1 else torch.zeros(()),
+        "cost": episode.costs.sum(-1) * dt,
+        "final_state": episode.states[..., -1, :],
+        "compute_ms_p50": float(ct.quantile(0.5) * 1e3) if ct.numel() else float("nan"),
+        "compute_ms_p95": float(ct.quantile(0.95) * 1e3) if ct.numel() else float("nan"),
+        "realtime_factor": duration / float(ct.sum()) if ct.numel() and float(ct.sum()) > 0 else float("inf"),
+    }

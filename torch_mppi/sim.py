@@ -1,0 +1,157 @@
+"""The closed loop: a controller, with its model, against the perturbed plant, one control period at a time.
+
+The plant is the true system with the seed's perturbations: additive Gaussian noise on the applied control
+(eq. 3.1, standard deviation ``control_noise_std``), physical parameters that differ from the controller's
+model (:func:`mismatched`), and optional process noise; it is integrated with RK4 at the control period
+(``substeps`` finer steps allowed). A leading batch dimension of the initial state runs E episodes together.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import torch
+from torch import Tensor
+
+from torch_mppi import _checks
+from torch_mppi.controllers.base import Diagnostics, SamplingController
+from torch_mppi.integrators import rk4
+from torch_mppi.systems.base import ControlAffineSystem
+
+Observer = Callable[[int, Tensor, Tensor, Diagnostics, SamplingController], None]
+
+
+@dataclass
+class Episode:
+    """Arrays of one closed-loop episode (``...`` is the episode batch shape, ``()`` for one episode).
+
+    ``time (T + 1,)`` s; ``states (..., T + 1, nx)``; ``commands (..., T, nu)`` what the controller sent;
+    ``applied (..., T, nu)`` what reached the plant (command + perturbation); ``costs (..., T)`` the
+    controller's running cost ``q(x_{t+1}, u_t)``; ``diagnostics``: name -> ``(..., T)``; ``compute_time (T,)``
+    seconds per command; ``dt`` the control period.
+    """
+
+    time: Tensor
+    states: Tensor
+    commands: Tensor
+    applied: Tensor
+    costs: Tensor
+    diagnostics: dict[str, Tensor] = field(default_factory=dict)
+    compute_time: Tensor = field(default_factory=lambda: torch.zeros(0))
+    dt: float = 0.01
+    kept_plan_count: int = 0
+
+
+def mismatched(
+    system: ControlAffineSystem,
+    relative: float,
+    names: Sequence[str] | None = None,
+    mode: str = "fixed",
+    batch_shape: tuple[int, ...] = (),
+    generator: torch.Generator | None = None,
+) -> ControlAffineSystem:
+    """A plant whose parameters ``names`` (default: every mass) differ from ``system``'s by ``relative``.
+
+    A mass carries the parameters of its ``system.mass_groups`` entry along (a 10% heavier acrobot link also
+    has a 10% larger inertia). ``mode="fixed"``: each named parameter is multiplied by ``1 + relative``.
+    ``mode="uniform"``: by ``1 + relative * U(-1, 1)``, drawn for each name and each episode of ``batch_shape``.
+    """
+    _checks.nonnegative("relative", relative)
+    _checks.one_of("mode", mode, ("fixed", "uniform"))
+    names = list(system.mass_groups) if names is None else list(names)
+    replaced = {}
+    for name in names:
+        if name not in system.params:
+            raise ValueError(
+                f"mismatch parameter {name!r} is not accepted: {type(system).__name__} has {sorted(system.params)}"
+            )
+        if mode == "fixed":
+            factor = torch.full(batch_shape, 1.0 + relative, dtype=system.dtype)
+        else:
+            u = torch.rand(batch_shape, generator=generator, dtype=system.dtype)
+            factor = 1.0 + relative * (2.0 * u - 1.0)
+        for member in system.mass_groups.get(name, (name,)):
+            replaced[member] = system.params[member] * factor.to(system.device)
+    return system.replace(**replaced)
+
+
+def simulate(
+    controller: SamplingController,
+    plant: ControlAffineSystem,
+    x0: Tensor,
+    duration: float,
+    dt: float | None = None,
+    control_noise_std: float = 0.0,
+    process_noise_std: float = 0.0,
+    substeps: int = 1,
+    seed: int = 0,
+    observers: Sequence[Observer] = (),
+    progress: Callable[[int, int], None] | None = None,
+) -> Episode:
+    """Run one (or a batch of) closed-loop episode(s) of ``duration`` seconds at control period ``dt``.
+
+    Args:
+        controller: plans with its own model; ``controller.control_dt`` is the default period.
+        plant: the true system; its parameters may carry the episode batch shape.
+        x0: initial state ``(..., nx)``.
+        control_noise_std: std of the Gaussian noise added to every applied control (seed eq. 3.1).
+        process_noise_std: std of a Wiener process on the velocities, ``sqrt(dt)`` scaled per step.
+        substeps: RK4 steps of the plant per control period.
+        seed: seed of the plant's perturbations (the controller has its own generator).
+        observers: called after each step as ``observer(step, x_next, u, diagnostics, controller)``; they
+            watch the loop and never steer it (a recorder, a progress bar).
+        progress: called as ``progress(step, total)`` after each step.
+    """
+    dt = controller.control_dt if dt is None else _checks.positive("dt", dt)
+    _checks.positive("duration", duration)
+    _checks.nonnegative("control_noise_std", control_noise_std)
+    _checks.nonnegative("process_noise_std", process_noise_std)
+    _checks.at_least("substeps", substeps, 1)
+    _checks.last_dim("x0", x0, plant.nx)
+    steps = int(round(duration / dt))
+    if steps < 1:
+        raise ValueError(f"duration={duration} is not accepted: it must be at least one control period dt={dt}")
+    gen = torch.Generator(device=x0.device).manual_seed(seed)
+    controller.reset(tuple(x0.shape[:-1]))
+    x = x0.to(dtype=controller.model.dtype)
+    states, commands, applied, costs, times = [x], [], [], [], []
+    diags: dict[str, list[Tensor]] = {}
+    h = dt / substeps
+    vel = list(plant.velocity_index)
+    for k in range(steps):
+        u, info = controller.command(x)
+        noise = control_noise_std * torch.randn(u.shape, generator=gen, dtype=u.dtype, device=u.device)
+        u_plant = u + noise
+        x_next = x
+        for _ in range(substeps):
+            x_next = rk4(plant, x_next, u_plant, h)
+        if process_noise_std > 0 and vel:
+            w = torch.randn(x.shape[:-1] + (len(vel),), generator=gen, dtype=x.dtype, device=x.device)
+            x_next = x_next.clone()
+            x_next[..., vel] += process_noise_std * dt**0.5 * w
+        costs.append(controller.cost.running(x_next, u))
+        commands.append(u)
+        applied.append(u_plant)
+        times.append(info.wall_time)
+        for name, value in info.as_dict().items():
+            if name != "wall_time":
+                diags.setdefault(name, []).append(torch.as_tensor(value))
+        x = x_next
+        states.append(x)
+        for observer in observers:
+            observer(k, x, u, info, controller)
+        if progress is not None:
+            progress(k + 1, steps)
+    return Episode(
+        time=torch.arange(steps + 1, dtype=torch.float64) * dt,
+        states=torch.stack(states, dim=-2),
+        commands=torch.stack(commands, dim=-2),
+        applied=torch.stack(applied, dim=-2),
+        costs=torch.stack(costs, dim=-1),
+        diagnostics={n: torch.stack(v, dim=-1) for n, v in diags.items()},
+        compute_time=torch.tensor(times, dtype=torch.float64),
+        dt=dt,
+        kept_plan_count=controller.kept_plan_count,
+    )

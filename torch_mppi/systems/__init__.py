@@ -1,0 +1,9 @@
+"""Control-affine systems ``dx = (f(x) + G(x) u) dt + B(x) dw``, batched over leading dimensions."""
+
+from torch_mppi.systems.acrobot import Acrobot, TwoLinkArm
+from torch_mppi.systems.base import ControlAffineSystem, TwoDofMechanism
+from torch_mppi.systems.cartpole import CartPole
+from torch_mppi.systems.linear import LinearSystem
+from torch_mppi.systems.pendulum import Pendulum
+
+__all__ = ["Acrobot", "CartPole", "ControlAffineSystem", "LinearSystem", "Pendulum", "TwoDofMechanism", "TwoLinkArm"]
