@@ -222,3 +222,30 @@ def test_bad_states_are_refused():
         ctrl.command(torch.zeros(2, dtype=torch.float32))
     with pytest.raises(ValueError, match="x has dtype torch.int64"):
         ctrl.command(torch.zeros(2, dtype=torch.int64))
+
+
+def test_noise_through_B_equals_the_control_channel_update_when_B_is_G_L():
+    """On a linear system with Euler steps, noise ``B z sqrt(dt)`` with ``B = G L`` moves the state exactly as
+    the control perturbation ``L z / sqrt(dt)``; eq. 2.16's update must then equal the standard one."""
+    L = torch.tensor([[2.0, 0.0], [0.5, 1.0]], dtype=F64)
+    A = torch.tensor([[0.0, 1.0, 0.0], [-1.0, -0.2, 0.3], [0.0, 0.0, -0.5]], dtype=F64)
+    G = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.2, 1.0]], dtype=F64)
+    dt = 0.05
+
+    class NoisyLinear(LinearSystem):
+        def B(self, x):
+            return (G @ L).expand(x.shape[:-1] + (3, 2))
+
+    system = NoisyLinear(A, G)
+    cost = QuadraticState(system, [1.0, 0.5, 2.0]) + QuadraticState(system, [3.0, 1.0, 1.0], stage="terminal")
+    common = dict(num_samples=400, horizon=8, dt=dt, lambda_=0.5, temperature="absolute", integrator="euler",
+                  keep_nominal=False, keep_zero=False, information_cost=False, seed=11)
+    standard = MPPI(system, cost, GaussianNoise(2, sigma=L @ L.T / dt, dtype=F64), **common)
+    through_b = MPPI(system, cost, GaussianNoise(2, std=1.0, dtype=F64), noise_channel="system", **common)
+    x = torch.tensor([1.0, -0.5, 0.3], dtype=F64)
+    for _ in range(3):
+        u1, _ = standard.command(x)
+        u2, _ = through_b.command(x)
+        torch.testing.assert_close(u2, u1)
+        torch.testing.assert_close(through_b.last_samples.cost, standard.last_samples.cost)
+        x = x + dt * system.dynamics(x, u1)

@@ -42,7 +42,7 @@ def rollout(
 
     The running cost is charged on the state each control leads to, ``q(x_{t+1}, u_t) dt`` for
     ``t = 0 .. T-1``, then ``phi(x_T)``. ``state_noise (..., K, T, nx)``, if given, is added after each step
-    (the ``B(x) dw`` term, already scaled). Samples whose state or cost are not finite get ``S = +inf``.
+    (the ``B dw`` term, already scaled). Samples whose state or cost are not finite get ``S = +inf``.
     """
     x = x0.unsqueeze(-2).expand(controls.shape[:-2] + x0.shape[-1:])
     horizon = controls.shape[-2]

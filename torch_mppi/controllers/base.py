@@ -14,6 +14,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
+from torch_mppi.controllers.gain import path_integral_gain
 from torch_mppi.costs import Cost
 from torch_mppi.integrators import get_integrator
 from torch_mppi.noise import GaussianNoise
@@ -75,6 +76,10 @@ class SamplingController:
         u_init: value given to knots that enter the horizon at its end.
         keep_nominal, keep_zero: make sample 0 the current plan and sample 1 the zero control.
         keep_states: keep the sampled state trajectories (for recording) in :attr:`last_samples`.
+        noise_channel: ``"control"`` (the perturbation is added to the controls, ``B = G``) or ``"system"``
+            (the noise ``z ~ N(0, Sigma)``, ``(nw,)`` per knot, enters the state through ``B(x) z sqrt(dt)``
+            with ``B`` evaluated at the current state, and the plan moves by ``H^-1 calG sum_k w_k z_k / sqrt(dt)``,
+            eq. 2.16-2.17; needs ``substeps=1``; ``keep_zero`` does not apply).
         seed: seed of the controller's own ``torch.Generator``.
     """
 
@@ -96,6 +101,7 @@ class SamplingController:
         keep_nominal: bool = True,
         keep_zero: bool = True,
         keep_states: bool = False,
+        noise_channel: str = "control",
         seed: int = 0,
     ) -> None:
         self.num_samples = _checks.at_least("num_samples", num_samples, 1)
@@ -109,8 +115,13 @@ class SamplingController:
         self.substeps = _checks.at_least("substeps", substeps, 1)
         self.interpolation = _checks.one_of("interpolation", interpolation, ("hold", "linear"))
         self.integrator = get_integrator(integrator)
-        if noise.nu != model.nu:
-            raise ValueError(f"noise has nu={noise.nu}: the model's nu={model.nu} is required")
+        self.noise_channel = _checks.one_of("noise_channel", noise_channel, ("control", "system"))
+        nw = model.B(model.hanging()).shape[-1] if noise_channel == "system" else model.nu
+        if noise.nu != nw:
+            what = "the columns of the model's B(x)" if noise_channel == "system" else "the model's nu"
+            raise ValueError(f"noise has nu={noise.nu}: {what}, {nw}, is required")
+        if noise_channel == "system" and substeps != 1:
+            raise ValueError(f"substeps={substeps} is not accepted with noise_channel='system': it must be 1")
         self.model, self.cost = model, cost
         self.noise = noise.to(device=model.device, dtype=model.dtype)
         as_t = lambda v, d: d if v is None else torch.as_tensor(v, dtype=model.dtype, device=model.device).expand(model.nu)  # noqa: E731
@@ -185,6 +196,8 @@ class SamplingController:
     def sample_and_rollout(self, x: Tensor) -> Samples:
         """Perturb the plan, clamp, and roll all samples out from ``x``."""
         assert self.plan is not None
+        if self.noise_channel == "system":
+            return self._sample_system_noise(x)
         plan = self.plan.unsqueeze(-3)
         eps = self.perturb(self.plan)
         if self.keep_nominal:
@@ -198,6 +211,25 @@ class SamplingController:
             self.model, self.integrator, x, self.knots_to_controls(knots), self.cost, self.step_dt, self.keep_states
         )
         return Samples(knots=knots, eps=knots - plan, cost=result.cost, states=result.states, clamped=clamped)
+
+    def _sample_system_noise(self, x: Tensor) -> Samples:
+        """Noise through ``B(x)``: every sample follows the plan, driven by its own ``B z sqrt(dt)``.
+
+        ``eps`` is returned as the control-space step ``H^-1 calG z / sqrt(dt)``, so the variant's update
+        ``sum_k w_k eps_k`` is eq. 2.16.
+        """
+        z = self.perturb(self.plan)  # (..., K, N, nw)
+        if self.keep_nominal:
+            z[..., 0, :, :] = 0.0
+        Bx = self.model.B(x)  # (..., nx, nw)
+        root_dt = self.dt**0.5
+        state_noise = root_dt * torch.einsum("...xw,...knw->...knx", Bx, z)
+        gain = path_integral_gain(self.model.G(x), Bx)  # (..., nu, nw)
+        eps = torch.einsum("...uw,...knw->...knu", gain, z) / root_dt
+        knots = self.plan.unsqueeze(-3).expand(eps.shape)
+        result = rollout(self.model, self.integrator, x, knots, self.cost, self.step_dt, self.keep_states, state_noise)
+        clamped = torch.zeros(x.shape[:-1], dtype=x.dtype, device=x.device)
+        return Samples(knots=knots, eps=eps, cost=result.cost, states=result.states, clamped=clamped)
 
     def command(self, x: Tensor) -> tuple[Tensor, Diagnostics]:
         """The control to apply now, ``(..., nu)``, for the state ``x (..., nx)``, and its diagnostics.
