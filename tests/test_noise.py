@@ -36,3 +36,28 @@ def test_diagonal_std():
 def test_bad_covariances_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         GaussianNoise(2, **kwargs)
+
+
+def test_wiener_paths_have_zero_mean_variance_nu_t_and_the_gaussian_density():
+    """Seed eq. 1.5-1.7: increments with <dxi^2> = nu dt give x(t) ~ N(0, nu t)."""
+    from torch_mppi.noise import WienerProcess
+
+    nu, dt, steps, n = 0.7, 0.01, 200, 20000
+    process = WienerProcess(nu, dtype=F64)
+    paths = process.paths(n, steps, dt, torch.Generator().manual_seed(5))[..., 0]  # (n, steps + 1)
+    for i in (10, 50, 200):
+        t = i * dt
+        x = paths[:, i]
+        assert abs(float(x.mean())) < 4 * (nu * t / n) ** 0.5  # 4 standard errors
+        assert float(x.var()) == pytest.approx(nu * t, rel=4 * (2 / n) ** 0.5)
+        # Kolmogorov-Smirnov distance to the CDF of eq. 1.7's Gaussian
+        xs = x.sort().values
+        cdf = 0.5 * (1 + torch.erf(xs / (2 * nu * t) ** 0.5))
+        ecdf = torch.arange(1, n + 1, dtype=F64) / n
+        assert float((cdf - ecdf).abs().max()) < 1.63 / n**0.5  # the 1% critical value
+        # the density integrates to one and peaks at 1 / sqrt(2 pi nu t)
+        grid = torch.linspace(-6 * (nu * t) ** 0.5, 6 * (nu * t) ** 0.5, 2001, dtype=F64)
+        assert float(torch.trapezoid(process.density(grid, t), grid)) == pytest.approx(1.0, abs=1e-6)
+    # independent increments: the variance grows linearly, not faster
+    v = paths.var(0)
+    assert float(v[200] / v[100]) == pytest.approx(2.0, rel=0.06)

@@ -46,3 +46,35 @@ class GaussianNoise:
 
     def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> "GaussianNoise":
         return GaussianNoise(self.nu, sigma=self.sigma.to(device=device, dtype=dtype), dtype=dtype, device=device)
+
+
+class WienerProcess:
+    """A Wiener process with ``<dxi dxi^T> = nu dt`` (seed eq. 1.5-1.7), ``nu (n, n)`` positive definite.
+
+    Its increments over ``dt`` are ``N(0, nu dt)`` and independent, so a path started at ``x0`` has, at time
+    ``t``, the Gaussian density ``rho(x, t | x0, 0) = N(x0, nu t)`` of eq. 1.7.
+    """
+
+    def __init__(self, nu: Tensor | float, n: int = 1, dtype: torch.dtype | None = None, device=None) -> None:
+        dtype = dtype or torch.get_default_dtype()
+        nu_t = torch.as_tensor(nu, dtype=dtype, device=device)
+        if nu_t.ndim == 0:
+            nu_t = nu_t * torch.eye(n, dtype=dtype, device=device)
+        self.n = nu_t.shape[-1]
+        self.nu = nu_t
+        self.chol = positive_definite("nu", nu_t)
+
+    def increments(self, shape: tuple[int, ...], dt: float, generator: torch.Generator | None = None) -> Tensor:
+        """Independent increments ``dxi ~ N(0, nu dt)`` of shape ``(*shape, n)``."""
+        z = torch.randn(*shape, self.n, generator=generator, dtype=self.nu.dtype, device=self.nu.device)
+        return (dt**0.5) * z @ self.chol.T
+
+    def paths(self, num_paths: int, steps: int, dt: float, generator: torch.Generator | None = None) -> Tensor:
+        """Paths from 0: ``(num_paths, steps + 1, n)``, the value at ``t = i dt`` in column ``i``."""
+        dxi = self.increments((num_paths, steps), dt, generator)
+        return torch.cat((dxi.new_zeros(num_paths, 1, self.n), dxi.cumsum(dim=1)), dim=1)
+
+    def density(self, x: Tensor, t: float) -> Tensor:
+        """Eq. 1.7 for a scalar process: ``exp(-x^2 / (2 nu t)) / sqrt(2 pi nu t)``."""
+        var = float(self.nu[0, 0]) * t
+        return torch.exp(-(x**2) / (2 * var)) / (2 * torch.pi * var) ** 0.5

@@ -18,6 +18,7 @@ from torch import Tensor
 from torch_mppi import _checks
 from torch_mppi.controllers.base import Diagnostics, SamplingController
 from torch_mppi.integrators import rk4
+from torch_mppi.noise import WienerProcess
 from torch_mppi.systems.base import ControlAffineSystem
 
 Observer = Callable[[int, Tensor, Tensor, Diagnostics, SamplingController], None]
@@ -97,7 +98,7 @@ def simulate(
         plant: the true system; its parameters may carry the episode batch shape.
         x0: initial state ``(..., nx)``.
         control_noise_std: std of the Gaussian noise added to every applied control (seed eq. 3.1).
-        process_noise_std: std of a Wiener process on the velocities, ``sqrt(dt)`` scaled per step.
+        process_noise_std: a Wiener process on the velocities, increments ``N(0, std^2 dt)`` per step.
         substeps: RK4 steps of the plant per control period.
         seed: seed of the plant's perturbations (the controller has its own generator).
         observers: called after each step as ``observer(step, x_next, u, diagnostics, controller)``; they
@@ -120,6 +121,9 @@ def simulate(
     diags: dict[str, list[Tensor]] = {}
     h = dt / substeps
     vel = list(plant.velocity_index)
+    wiener = None
+    if process_noise_std > 0 and vel:
+        wiener = WienerProcess(process_noise_std**2, n=len(vel), dtype=x.dtype, device=x.device)
     for k in range(steps):
         u, info = controller.command(x)
         noise = control_noise_std * torch.randn(u.shape, generator=gen, dtype=u.dtype, device=u.device)
@@ -127,10 +131,9 @@ def simulate(
         x_next = x
         for _ in range(substeps):
             x_next = rk4(plant, x_next, u_plant, h)
-        if process_noise_std > 0 and vel:
-            w = torch.randn(x.shape[:-1] + (len(vel),), generator=gen, dtype=x.dtype, device=x.device)
+        if wiener is not None:
             x_next = x_next.clone()
-            x_next[..., vel] += process_noise_std * dt**0.5 * w
+            x_next[..., vel] += wiener.increments(tuple(x.shape[:-1]), dt, gen)
         costs.append(controller.cost.running(x_next, u))
         commands.append(u)
         applied.append(u_plant)
