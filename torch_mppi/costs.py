@@ -30,10 +30,10 @@ class Cost:
         """Terminal cost ``phi(x)``: ``(..., nx)`` -> ``(...)``."""
         return x.new_zeros(x.shape[:-1])
 
-    def __add__(self, other: "Cost") -> "Cost":
+    def __add__(self, other: Cost) -> Cost:
         return CostSum([self, other])
 
-    def __mul__(self, weight: float) -> "Cost":
+    def __mul__(self, weight: float) -> Cost:
         return Scaled(self, float(weight))
 
     __rmul__ = __mul__

@@ -5,7 +5,7 @@ All take ``x (..., nx)``, ``u (..., nu)`` (broadcastable batch shapes) and retur
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import torch
 from torch import Tensor

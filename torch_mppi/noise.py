@@ -44,7 +44,7 @@ class GaussianNoise:
         z = torch.randn(*shape, self.nu, generator=generator, dtype=self.sigma.dtype, device=self.sigma.device)
         return z @ self.chol.T
 
-    def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> "GaussianNoise":
+    def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> GaussianNoise:
         return GaussianNoise(self.nu, sigma=self.sigma.to(device=device, dtype=dtype), dtype=dtype, device=device)
 
 

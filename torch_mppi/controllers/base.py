@@ -124,8 +124,12 @@ class SamplingController:
             raise ValueError(f"substeps={substeps} is not accepted with noise_channel='system': it must be 1")
         self.model, self.cost = model, cost
         self.noise = noise.to(device=model.device, dtype=model.dtype)
-        as_t = lambda v, d: d if v is None else torch.as_tensor(v, dtype=model.dtype, device=model.device).expand(model.nu)  # noqa: E731
-        self.u_min, self.u_max = as_t(u_min, model.u_min), as_t(u_max, model.u_max)
+        def bound(value, default):
+            if value is None:
+                return default
+            return torch.as_tensor(value, dtype=model.dtype, device=model.device).expand(model.nu).clone()
+
+        self.u_min, self.u_max = bound(u_min, model.u_min), bound(u_max, model.u_max)
         _checks.bounds("u_min", self.u_min, "u_max", self.u_max)
         self.u_init = float(u_init)
         self.keep_nominal, self.keep_zero, self.keep_states = keep_nominal, keep_zero, keep_states

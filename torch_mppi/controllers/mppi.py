@@ -14,7 +14,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
-from torch_mppi.controllers.base import SamplingController, Samples
+from torch_mppi.controllers.base import Samples, SamplingController
 
 
 def mppi_weights(cost: Tensor, temperature: Tensor | float) -> Tensor:

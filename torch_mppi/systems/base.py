@@ -52,14 +52,15 @@ class ControlAffineSystem:
         self.params: dict[str, Tensor] = {}
         for name, default in self.defaults.items():
             value = torch.as_tensor(params.get(name, default), dtype=dtype, device=device)
-            if not bool(torch.isfinite(value).all()) or bool((value < 0).any()) or (name not in self.may_be_zero and bool((value == 0).any())):
-                raise ValueError(
-                    f"{type(self).__name__} parameter {name}={value.tolist()}: a finite value > 0 is accepted"
-                )
+            zero_ok = name in self.may_be_zero
+            if not bool(torch.isfinite(value).all()) or bool((value < 0).any() if zero_ok else (value <= 0).any()):
+                accepted = ">= 0" if zero_ok else "> 0"
+                raise ValueError(f"{type(self).__name__} parameter {name}={value.tolist()}: a finite value {accepted} is accepted")
             self.params[name] = value
         u_max = self.default_u_max if u_max is None else u_max
         u_max_t = torch.as_tensor(u_max, dtype=dtype, device=device).expand(self.nu).clone()
-        u_min_t = -u_max_t if u_min is None else torch.as_tensor(u_min, dtype=dtype, device=device).expand(self.nu).clone()
+        u_min_t = -u_max_t if u_min is None else torch.as_tensor(u_min, dtype=dtype, device=device).expand(self.nu)
+        u_min_t = u_min_t.clone()
         if not bool(torch.all(u_min_t < u_max_t)):
             raise ValueError(f"u_min={u_min_t.tolist()} and u_max={u_max_t.tolist()}: u_min < u_max is required")
         self.u_min, self.u_max = u_min_t, u_max_t
@@ -79,7 +80,7 @@ class ControlAffineSystem:
     def device(self) -> torch.device:
         return self.u_max.device
 
-    def replace(self, **params: float | Tensor) -> "ControlAffineSystem":
+    def replace(self, **params: float | Tensor) -> ControlAffineSystem:
         """A copy with some physical parameters replaced (tensors may carry batch dimensions)."""
         unknown = set(params) - set(self.defaults)
         if unknown:
@@ -90,7 +91,7 @@ class ControlAffineSystem:
             new.params[name] = torch.as_tensor(value, dtype=self.dtype, device=self.device)
         return new
 
-    def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> "ControlAffineSystem":
+    def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> ControlAffineSystem:
         """A copy with every tensor moved to ``device`` / cast to ``dtype``."""
         new = copy.copy(self)
         new.params = {k: v.to(device=device, dtype=dtype) for k, v in self.params.items()}
