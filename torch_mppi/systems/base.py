@@ -55,7 +55,9 @@ class ControlAffineSystem:
             zero_ok = name in self.may_be_zero
             if not bool(torch.isfinite(value).all()) or bool((value < 0).any() if zero_ok else (value <= 0).any()):
                 accepted = ">= 0" if zero_ok else "> 0"
-                raise ValueError(f"{type(self).__name__} parameter {name}={value.tolist()}: a finite value {accepted} is accepted")
+                raise ValueError(
+                    f"{type(self).__name__} parameter {name}={value.tolist()}: a finite value {accepted} is accepted"
+                )
             self.params[name] = value
         u_max = self.default_u_max if u_max is None else u_max
         u_max_t = torch.as_tensor(u_max, dtype=dtype, device=device).expand(self.nu).clone()
