@@ -18,6 +18,14 @@ def test_samples_have_the_covariance_and_are_seeded():
     torch.testing.assert_close(noise.precision, torch.linalg.inv(sigma))
 
 
+def test_low_rank_factor_gives_the_same_sample_on_every_joint():
+    noise = GaussianNoise(2, factor=torch.tensor([[10.0], [10.0]], dtype=F64), dtype=F64)
+    eps = noise.sample((1000, 5), torch.Generator().manual_seed(0))
+    assert torch.equal(eps[..., 0], eps[..., 1])
+    assert float(eps[..., 0].std()) == pytest.approx(10.0, rel=0.05)
+    torch.testing.assert_close(noise.sigma, torch.full((2, 2), 100.0, dtype=F64))
+
+
 def test_diagonal_std():
     noise = GaussianNoise(3, std=torch.tensor([1.0, 2.0, 3.0]), dtype=F64)
     torch.testing.assert_close(noise.sigma, torch.diag(torch.tensor([1.0, 4.0, 9.0], dtype=F64)))
@@ -31,6 +39,7 @@ def test_diagonal_std():
         ({"sigma": torch.eye(3)}, "shape"),
         ({"std": -1.0}, "std"),
         ({}, "exactly one"),
+        ({"factor": torch.ones(3, 1)}, "factor has shape"),
     ],
 )
 def test_bad_covariances_are_refused(kwargs, match):

@@ -11,8 +11,10 @@ from torch_mppi._checks import positive_definite
 class GaussianNoise:
     """Gaussian perturbations with covariance ``Sigma (nu, nu)``.
 
-    Give either ``std`` (a scalar or ``(nu,)``: diagonal ``Sigma = diag(std^2)``) or a full ``sigma``.
-    Samples are ``L z`` with ``L`` the Cholesky factor of ``Sigma`` and ``z ~ N(0, I)``.
+    Give exactly one of: ``std`` (a scalar or ``(nu,)``: diagonal ``Sigma = diag(std^2)``), a full positive
+    definite ``sigma``, or a ``factor`` ``L (nu, m)`` for ``Sigma = L L^T`` that may be singular (``m < nu``:
+    e.g. the same scalar sample on two joints, ``L = [[s], [s]]``; then :attr:`precision` is the
+    pseudo-inverse). Samples are ``L z`` with ``z ~ N(0, I_m)``; ``L`` is the Cholesky factor for ``std``/``sigma``.
     """
 
     def __init__(
@@ -20,12 +22,23 @@ class GaussianNoise:
         nu: int,
         std: float | Tensor | None = None,
         sigma: Tensor | None = None,
+        factor: Tensor | None = None,
         dtype: torch.dtype | None = None,
         device: torch.device | str | None = None,
     ) -> None:
         dtype = dtype or torch.get_default_dtype()
-        if (std is None) == (sigma is None):
-            raise ValueError("GaussianNoise takes exactly one of std (diagonal) or sigma (full covariance)")
+        if sum(v is not None for v in (std, sigma, factor)) != 1:
+            raise ValueError("GaussianNoise takes exactly one of std (diagonal), sigma (full) or factor (low rank)")
+        self.nu = nu
+        self.low_rank = factor is not None
+        if factor is not None:
+            factor = torch.as_tensor(factor, dtype=dtype, device=device)
+            if factor.ndim != 2 or factor.shape[0] != nu or not bool(torch.isfinite(factor).all()):
+                raise ValueError(f"noise factor has shape {tuple(factor.shape)}: a finite ({nu}, m) matrix is accepted")
+            self.chol = factor
+            self.sigma = factor @ factor.T
+            self.precision = torch.linalg.pinv(self.sigma, hermitian=True)
+            return
         if sigma is None:
             std_t = torch.as_tensor(std, dtype=dtype, device=device).expand(nu)
             if not bool(torch.isfinite(std_t).all()) or bool((std_t <= 0).any()):
@@ -34,17 +47,19 @@ class GaussianNoise:
         sigma = torch.as_tensor(sigma, dtype=dtype, device=device)
         if sigma.shape != (nu, nu):
             raise ValueError(f"noise sigma has shape {tuple(sigma.shape)}: shape ({nu}, {nu}) is accepted")
-        self.nu = nu
         self.sigma = sigma
         self.chol = positive_definite("noise sigma", sigma)
         self.precision = torch.cholesky_inverse(self.chol)  # Sigma^-1
 
     def sample(self, shape: tuple[int, ...], generator: torch.Generator | None = None) -> Tensor:
         """One tensor of perturbations of shape ``(*shape, nu)``, e.g. ``(K, T, nu)``."""
-        z = torch.randn(*shape, self.nu, generator=generator, dtype=self.sigma.dtype, device=self.sigma.device)
+        m = self.chol.shape[-1]
+        z = torch.randn(*shape, m, generator=generator, dtype=self.sigma.dtype, device=self.sigma.device)
         return z @ self.chol.T
 
     def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> GaussianNoise:
+        if self.low_rank:
+            return GaussianNoise(self.nu, factor=self.chol.to(device=device, dtype=dtype), dtype=dtype, device=device)
         return GaussianNoise(self.nu, sigma=self.sigma.to(device=device, dtype=dtype), dtype=dtype, device=device)
 
 
