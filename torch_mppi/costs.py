@@ -105,9 +105,10 @@ def _as_weight_matrix(weights: Tensor | Sequence[float], n: int, dtype: torch.dt
 
 
 class QuadraticState(StateCost):
-    """``e^T Q e`` with ``e = x - goal`` and angle components wrapped to ``[-pi, pi)``.
+    """``e^T Q e`` with ``e = x - goal``, angle components wrapped to ``[-pi, pi)`` unless ``wrap=False``.
 
     ``Q`` is given as weights ``(nx,)`` (diagonal) or a matrix ``(nx, nx)``; ``goal`` defaults to the upright.
+    ``wrap=False`` is the plain difference (as the seed's MATLAB code does).
     """
 
     def __init__(
@@ -116,14 +117,15 @@ class QuadraticState(StateCost):
         weights: Tensor | Sequence[float],
         goal: Tensor | None = None,
         stage: str = "running",
+        wrap: bool = True,
     ) -> None:
         super().__init__(stage)
-        self.system = system
+        self.system, self.wrap = system, wrap
         self.Q = _as_weight_matrix(weights, system.nx, system.dtype, system.device)
         self.goal = system.upright() if goal is None else torch.as_tensor(goal, dtype=system.dtype)
 
     def value(self, x: Tensor) -> Tensor:
-        e = self.system.state_error(x, self.goal)
+        e = self.system.state_error(x, self.goal) if self.wrap else x - self.goal
         return torch.einsum("...i,ij,...j->...", e, self.Q, e)
 
 
