@@ -19,7 +19,7 @@ def test_quadratic_state_wraps_angles_and_composes():
     torch.testing.assert_close(total.running(x, u), torch.tensor([2 * 0.09 + 0.5 * 4 * 9], dtype=F64))
     assert float(total.terminal(x)) == 0.0  # a running term has no terminal part
     plain = QuadraticState(ac, [1.0, 0.0, 0.0, 0.0], wrap=False)
-    torch.testing.assert_close(plain.running(x, torch.zeros(1, 1, dtype=F64)), torch.tensor([(0.1 - math.pi) ** 2],
+    torch.testing.assert_close(plain.running(x, torch.zeros(1, 1, dtype=F64)), torch.tensor([(0.1 - 2 * math.pi) ** 2],
                                dtype=F64))
 
 
