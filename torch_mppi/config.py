@@ -1,0 +1,352 @@
+"""The structured-config schemas of ``conf/`` and the one place where a configuration becomes objects.
+
+Every option of every group in ``conf/`` names its schema (a dataclass stored here in Hydra's ConfigStore) as
+its first default, so Hydra refuses a wrong type or an unknown key while composing. :func:`build` then
+constructs the system, the plant, the cost, the noise and the controller, in that order, before any rollout;
+a value the core refuses (each core constructor raises a ``ValueError`` naming its parameter) is re-worded into
+one line that names the config key: ``config error: controller.lambda_=-1.0 is not accepted: it must be ...``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field, make_dataclass
+from typing import Any, Optional
+
+import torch
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+from torch_mppi import _checks
+from torch_mppi.controllers import MPPI
+from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState, swingup_cost
+from torch_mppi.noise import GaussianNoise
+from torch_mppi.sim import mismatched
+from torch_mppi.systems import Acrobot, CartPole, ControlAffineSystem, Pendulum, TwoLinkArm
+
+# Optional[...] rather than X | None: OmegaConf reads these annotations at runtime on Python 3.10.
+# ruff: noqa: UP007
+
+SYSTEMS: dict[str, type[ControlAffineSystem]] = {
+    "acrobot": Acrobot,
+    "two_link_arm": TwoLinkArm,
+    "cartpole": CartPole,
+    "pendulum": Pendulum,
+}
+DTYPES = {"float32": torch.float32, "float64": torch.float64}
+DEVICES = ("cpu", "cuda")
+
+
+# -- schemas ----------------------------------------------------------------------------------------
+def _system_schema(name: str, system: type[ControlAffineSystem]) -> type:
+    """``name``, ``u_max``, ``u_min`` and one float per physical parameter, defaulting to the core's values."""
+    fields = [
+        ("name", str, field(default=name)),
+        ("u_max", float, field(default=system.default_u_max)),
+        ("u_min", Optional[float], field(default=None)),  # None: -u_max
+    ]
+    fields += [(param, float, field(default=value)) for param, value in system.defaults.items()]
+    return make_dataclass(f"{system.__name__}Config", fields)
+
+
+SYSTEM_SCHEMAS = {name: _system_schema(name, cls) for name, cls in SYSTEMS.items()}
+
+
+@dataclass
+class SwingupCostConfig:
+    """:func:`torch_mppi.costs.swingup_cost`; ``lqr_q`` and ``state`` are ``nx`` weights (None: the default)."""
+
+    name: str = "swingup"
+    energy: float = 1.0
+    tip: float = 0.2
+    control: float = 1e-3
+    lqr_q: Optional[list[float]] = None
+    lqr_r: float = 1.0
+    cap: float = 100.0
+    state: Optional[list[float]] = None
+
+
+@dataclass
+class QuadraticCostConfig:
+    """``e^T diag(state) e + control |u|^2`` running and ``e^T diag(terminal) e`` terminal (None: no terminal)."""
+
+    name: str = "quadratic"
+    state: Optional[list[float]] = None  # None: 10 on positions and angles, 1 on velocities
+    control: float = 1e-3
+    terminal: Optional[list[float]] = None
+
+
+@dataclass
+class GaussianNoiseConfig:
+    """``N(0, std^2 I)``, or ``N(0, sigma)`` when the full covariance ``sigma`` is given."""
+
+    name: str = "gaussian"
+    std: Optional[float] = 3.0
+    sigma: Optional[list[list[float]]] = None
+
+
+@dataclass
+class MPPIConfig:
+    """The arguments of :class:`torch_mppi.controllers.MPPI` (see its docstring)."""
+
+    name: str = "mppi"
+    num_samples: int = 1024
+    horizon: int = 10
+    dt: float = 0.05  # knot spacing (s)
+    control_dt: float = "${sim.dt}"  # type: ignore[assignment]  # must equal sim.dt
+    substeps: int = 1
+    interpolation: str = "hold"
+    integrator: str = "rk4"
+    lambda_: float = 0.1
+    temperature: str = "relative"
+    information_cost: bool = False
+    keep_nominal: bool = True
+    keep_zero: bool = True
+    u_min: Optional[float] = None  # None: the system's bounds
+    u_max: Optional[float] = None
+    u_init: float = 0.0
+    seed: int = "${sim.seed}"  # type: ignore[assignment]
+
+
+@dataclass
+class MismatchConfig:
+    """The plant's parameters ``names`` (None: every mass) differ from the model's by ``relative``."""
+
+    relative: float = 0.1
+    mode: str = "fixed"  # fixed | uniform
+    names: Optional[list[str]] = None
+
+
+@dataclass
+class SimConfig:
+    """The arguments of :func:`torch_mppi.sim.simulate`; ``initial_state`` None starts hanging at rest."""
+
+    duration: float = 10.0
+    dt: float = 0.01
+    control_noise_std: float = 1.0
+    process_noise_std: float = 0.0
+    substeps: int = 1
+    seed: int = 0
+    initial_state: Optional[list[float]] = None
+    mismatch: MismatchConfig = field(default_factory=MismatchConfig)
+
+
+@dataclass
+class Config:
+    """The top level: one option of each group plus where and how to compute."""
+
+    system: Any = MISSING
+    cost: Any = MISSING
+    noise: Any = MISSING
+    controller: Any = MISSING
+    sim: Any = MISSING
+    device: str = "cpu"
+    dtype: str = "float32"
+    threads: Optional[int] = None
+    progress: bool = True
+
+
+def register() -> None:
+    """Store every schema in Hydra's ConfigStore (done on import; storing twice is harmless)."""
+    cs = ConfigStore.instance()
+    cs.store(name="schema_config", node=Config)
+    for name, schema in SYSTEM_SCHEMAS.items():
+        cs.store(group="system", name=f"schema_{name}", node=schema)
+    cs.store(group="cost", name="schema_swingup", node=SwingupCostConfig)
+    cs.store(group="cost", name="schema_quadratic", node=QuadraticCostConfig)
+    cs.store(group="noise", name="schema_gaussian", node=GaussianNoiseConfig)
+    cs.store(group="controller", name="schema_mppi", node=MPPIConfig)
+    cs.store(group="sim", name="schema_sim", node=SimConfig)
+
+
+register()
+
+
+# -- errors -----------------------------------------------------------------------------------------
+class ConfigError(ValueError):
+    """A configuration value that is not accepted; ``str()`` is one line naming the key, the value and what is
+    accepted."""
+
+
+def _error(message: str) -> ConfigError:
+    return ConfigError("config error: " + " ".join(message.split()))
+
+
+@contextmanager
+def keyed(prefix: str, keys: Iterable[str], phrases: dict[str, str] | None = None) -> Iterator[None]:
+    """Re-word a core ``ValueError`` raised inside as a :class:`ConfigError` naming ``prefix.key``.
+
+    Every ``key=`` of the message (for ``key`` in ``keys``, the group's config keys) becomes ``prefix.key=``;
+    ``phrases`` are replaced first (``{"noise sigma": "sigma"}``). A message naming no key gets ``prefix: ``.
+    """
+    try:
+        yield
+    except ConfigError:
+        raise
+    except ValueError as err:
+        message = str(err)
+        for old, new in (phrases or {}).items():
+            message = message.replace(old, new)
+        names = sorted(keys, key=len, reverse=True)
+        pattern = re.compile(r"(?<![\w.])(" + "|".join(map(re.escape, names)) + r")=") if names else None
+        count = 0
+        if pattern is not None:
+            message, count = pattern.subn(lambda m: f"{prefix}.{m.group(1)}=", message)
+        if count == 0:
+            message = f"{prefix}: {message}"
+        raise _error(message) from err
+
+
+def _weights(key: str, value: Any, n: int, what: str) -> list[float] | None:
+    """A list of ``n`` finite non-negative numbers, or None."""
+    if value is None:
+        return None
+    values = list(value)
+    if len(values) != n or not all(math.isfinite(v) and v >= 0 for v in values):
+        raise _error(f"{key}={values} is not accepted: a list of {n} finite numbers >= 0 ({what}) is accepted")
+    return [float(v) for v in values]
+
+
+# -- building ---------------------------------------------------------------------------------------
+@dataclass
+class Built:
+    """What a configuration becomes: the controller (with its model, cost and noise) and the plant to run."""
+
+    model: ControlAffineSystem
+    plant: ControlAffineSystem
+    cost: Cost
+    noise: GaussianNoise
+    controller: MPPI
+    x0: torch.Tensor  # (nx,)
+    sim: dict[str, Any]  # keyword arguments of torch_mppi.sim.simulate
+    name: str  # the system's name
+
+
+def resolve_device(cfg: DictConfig) -> tuple[torch.device, torch.dtype]:
+    """``device`` and ``dtype``, checked (``device=cuda`` needs a visible GPU)."""
+    try:
+        device = _checks.one_of("device", cfg.device, DEVICES)
+        dtype = _checks.one_of("dtype", cfg.dtype, tuple(DTYPES))
+        if cfg.threads is not None:
+            _checks.at_least("threads", cfg.threads, 1)
+    except ValueError as err:  # top-level keys: the core's message already names them
+        raise _error(str(err)) from err
+    if device == "cuda" and not torch.cuda.is_available():
+        raise _error(f"device='cuda' is not accepted: no CUDA GPU is visible to torch {torch.__version__}; cpu is")
+    return torch.device(device), DTYPES[dtype]
+
+
+def build_system(cfg: DictConfig, device: torch.device, dtype: torch.dtype) -> ControlAffineSystem:
+    """The controller's model, ``system.name`` with ``system.*`` parameters."""
+    node = cfg.system
+    with keyed("system", ("name",)):
+        name = _checks.one_of("name", node.name, tuple(SYSTEMS))
+    cls = SYSTEMS[name]
+    params = {p: node[p] for p in cls.defaults}
+    with keyed("system", node.keys(), {f"{cls.__name__} parameter ": ""}):
+        return cls(u_max=node.u_max, u_min=node.u_min, dtype=dtype, device=device, **params)
+
+
+def build_cost(cfg: DictConfig, model: ControlAffineSystem) -> Cost:
+    """``cost.name``: ``swingup`` (:func:`swingup_cost`) or ``quadratic``."""
+    node = cfg.cost
+    nx, states = model.nx, ", ".join(model.state_names)
+    with keyed("cost", ("name",)):
+        name = _checks.one_of("name", node.name, ("swingup", "quadratic"))
+    with keyed("cost", node.keys()):
+        for key in ("energy", "tip", "control"):
+            if key in node:
+                _checks.nonnegative(key, node[key])
+        if name == "swingup":
+            lqr_q = _weights("cost.lqr_q", node.lqr_q, nx, f"one per state {states}")
+            state = _weights("cost.state", node.state, nx, f"one per state {states}")
+            _checks.positive("lqr_r", node.lqr_r)
+            _checks.positive("cap", node.cap)
+            return swingup_cost(model, node.energy, node.tip, node.control, lqr_q, node.lqr_r, node.cap, state)
+        default = [1.0 if i in model.velocity_index else 10.0 for i in range(nx)]
+        state = _weights("cost.state", node.state, nx, f"one per state {states}") or default
+        terminal = _weights("cost.terminal", node.terminal, nx, f"one per state {states}")
+        cost = QuadraticState(model, state) + ControlQuadratic(model.nu, 2.0 * node.control, model.dtype, model.device)
+        return cost + QuadraticState(model, terminal, stage="terminal") if terminal is not None else cost
+
+
+def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
+    """``N(0, std^2 I)`` or ``N(0, sigma)`` over the model's ``nu`` controls."""
+    node = cfg.noise
+    with keyed("noise", ("name",)):
+        _checks.one_of("name", node.name, ("gaussian",))
+    with keyed("noise", node.keys(), {"noise sigma": "sigma", "noise std": "std"}):
+        if node.sigma is not None:
+            sigma = torch.tensor(OmegaConf.to_container(node.sigma), dtype=model.dtype)
+            return GaussianNoise(model.nu, sigma=sigma, dtype=model.dtype, device=model.device)
+        return GaussianNoise(model.nu, std=node.std, dtype=model.dtype, device=model.device)
+
+
+def build_sim(cfg: DictConfig, model: ControlAffineSystem) -> tuple[ControlAffineSystem, torch.Tensor, dict]:
+    """The plant (the model with ``sim.mismatch``), the initial state and the arguments of ``simulate``."""
+    node = cfg.sim
+    with keyed("sim", node.keys()):
+        _checks.positive("duration", node.duration)
+        _checks.positive("dt", node.dt)
+        _checks.nonnegative("control_noise_std", node.control_noise_std)
+        _checks.nonnegative("process_noise_std", node.process_noise_std)
+        _checks.at_least("substeps", node.substeps, 1)
+        if node.duration < node.dt:
+            raise ValueError(f"duration={node.duration} is not accepted: it must be >= sim.dt={node.dt}")
+    if node.initial_state is None:
+        x0 = model.hanging()
+    else:
+        values = list(node.initial_state)
+        if len(values) != model.nx or not all(math.isfinite(v) for v in values):
+            raise _error(
+                f"sim.initial_state={values} is not accepted: a list of {model.nx} finite numbers "
+                f"({', '.join(model.state_names)}) is accepted"
+            )
+        x0 = torch.tensor(values, dtype=model.dtype, device=model.device)
+    mm = node.mismatch
+    names = None if mm.names is None else list(mm.names)
+    generator = torch.Generator().manual_seed(node.seed)
+    with keyed("sim.mismatch", mm.keys(), {"mismatch parameter ": "names="}):
+        plant = mismatched(model, mm.relative, names, mm.mode, generator=generator)
+    kwargs = {
+        "duration": node.duration,
+        "dt": node.dt,
+        "control_noise_std": node.control_noise_std,
+        "process_noise_std": node.process_noise_std,
+        "substeps": node.substeps,
+        "seed": node.seed,
+    }
+    return plant, x0, kwargs
+
+
+def build_controller(cfg: DictConfig, model: ControlAffineSystem, cost: Cost, noise: GaussianNoise) -> MPPI:
+    """MPPI from ``controller.*``; its ``control_dt`` must be the loop's period ``sim.dt``."""
+    node = cfg.controller
+    with keyed("controller", ("name",)):
+        _checks.one_of("name", node.name, ("mppi",))
+    if not math.isclose(node.control_dt, cfg.sim.dt, rel_tol=1e-9):
+        raise _error(
+            f"controller.control_dt={node.control_dt} is not accepted: it must equal sim.dt={cfg.sim.dt} "
+            "(the plan is shifted by control_dt at every step of the loop)"
+        )
+    args = {k: node[k] for k in node.keys() if k != "name"}
+    with keyed("controller", node.keys()):
+        return MPPI(model, cost, noise, keep_states=False, **args)
+
+
+def build(cfg: DictConfig) -> Built:
+    """Check every value and construct the objects of one run, before any rollout.
+
+    Raises:
+        ConfigError: the first value that is not accepted, as one line naming its key.
+    """
+    device, dtype = resolve_device(cfg)
+    model = build_system(cfg, device, dtype)
+    cost = build_cost(cfg, model)
+    noise = build_noise(cfg, model)
+    plant, x0, sim = build_sim(cfg, model)
+    controller = build_controller(cfg, model, cost, noise)
+    return Built(model, plant, cost, noise, controller, x0, sim, cfg.system.name)

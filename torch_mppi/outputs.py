@@ -1,0 +1,210 @@
+"""What a run leaves in its folder: ``metrics.json``, ``episode.npz``, ``manifest.json``, and the summary line.
+
+Files are written whole or not at all (a temporary file renamed into place), so a run killed midway never
+leaves a truncated ``metrics.json``. Non-finite floats are written as ``null`` (strict JSON).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import socket
+import subprocess
+import sys
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+import torch_mppi
+from torch_mppi.controllers.base import Diagnostics, SamplingController
+from torch_mppi.sim import Episode
+
+PACKAGES = (
+    "torch", "numpy", "hydra-core", "omegaconf", "hydra-joblib-launcher", "hydra-submitit-launcher",
+    "matplotlib", "tqdm", "rerun-sdk", "pytorch-kinematics",
+)  # fmt: skip
+
+
+def jsonable(value: Any) -> Any:
+    """Tensors, arrays and numpy scalars as Python values; NaN and infinities as None."""
+    if isinstance(value, Tensor):
+        value = value.detach().cpu().tolist()
+    elif isinstance(value, np.ndarray | np.generic):
+        value = value.tolist()
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_json(path: Path, data: dict) -> None:
+    """Write ``data`` as strict JSON, atomically."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+
+
+def now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+# -- manifest ---------------------------------------------------------------------------------------
+def git_commit() -> dict[str, Any] | None:
+    """The commit of the checkout the package runs from (None for an installed wheel or without git)."""
+    here = Path(torch_mppi.__file__).resolve().parent
+    try:
+        top = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "--show-toplevel"], capture_output=True, text=True, timeout=5
+        )
+        if top.returncode != 0 or Path(top.stdout.strip()).resolve() != here.parent:
+            return None
+        git = ["git", "-C", str(here.parent)]
+        commit = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        status = subprocess.run([*git, "status", "--porcelain"], capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if commit.returncode != 0:
+        return None
+    return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def versions() -> dict[str, str | None]:
+    found: dict[str, str | None] = {"python": platform.python_version(), "torch_mppi": torch_mppi.__version__}
+    for name in PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = None
+    return found
+
+
+def manifest(seed: int, device: str, dtype: str) -> dict[str, Any]:
+    """Where and with what a run ran; ``end_time`` is filled in by :func:`finish`."""
+    git = git_commit()
+    gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
+    return {
+        "seed": seed,
+        "git_commit": git["commit"] if git else None,
+        "git_dirty": git["dirty"] if git else None,
+        "packages": versions(),
+        "torch_threads": torch.get_num_threads(),
+        "cpu": cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "gpu": gpu,
+        "device": device,
+        "dtype": dtype,
+        "host": socket.gethostname(),
+        "platform": platform.platform(),
+        "argv": sys.argv,
+        "start_time": now(),
+        "end_time": None,
+        "status": "running",
+    }
+
+
+# -- episode arrays ---------------------------------------------------------------------------------
+def episode_arrays(episode: Episode) -> dict[str, np.ndarray]:
+    """The arrays of ``episode.npz``; diagnostics as ``diag_<name>``."""
+    arrays = {
+        "time": episode.time,
+        "states": episode.states,
+        "commands": episode.commands,
+        "applied": episode.applied,
+        "costs": episode.costs,
+        "compute_time": episode.compute_time,
+        "dt": torch.tensor(episode.dt),
+    }
+    arrays.update({f"diag_{name}": value for name, value in episode.diagnostics.items()})
+    return {k: v.detach().cpu().numpy() for k, v in arrays.items()}
+
+
+def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+class Tape:
+    """An observer that keeps every step, so that an episode that raises midway still leaves its arrays.
+
+    It sees what the loop shows its observers (the state reached, the command, the diagnostics); the applied
+    control (command + plant noise) is only in the finished :class:`Episode`.
+    """
+
+    def __init__(self, x0: Tensor, dt: float) -> None:
+        self.dt = dt
+        self.states, self.commands, self.costs, self.times = [x0], [], [], []
+        self.diagnostics: dict[str, list[Tensor]] = {}
+
+    def __call__(self, step: int, x: Tensor, u: Tensor, info: Diagnostics, controller: SamplingController) -> None:
+        self.states.append(x)
+        self.commands.append(u)
+        self.costs.append(controller.cost.running(x, u))
+        self.times.append(info.wall_time)
+        for name, value in info.as_dict().items():
+            if name != "wall_time":
+                self.diagnostics.setdefault(name, []).append(torch.as_tensor(value))
+
+    @property
+    def steps(self) -> int:
+        return len(self.commands)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """What was recorded, in the layout of :func:`episode_arrays` (without ``applied``)."""
+        n = self.steps
+        arrays = {
+            "time": torch.arange(n + 1, dtype=torch.float64) * self.dt,
+            "states": torch.stack(self.states, dim=-2),
+            "compute_time": torch.tensor(self.times, dtype=torch.float64),
+            "dt": torch.tensor(self.dt),
+        }
+        if n:
+            arrays["commands"] = torch.stack(self.commands, dim=-2)
+            arrays["costs"] = torch.stack(self.costs, dim=-1)
+            arrays.update({f"diag_{k}": torch.stack(v, dim=-1) for k, v in self.diagnostics.items()})
+        return {k: v.detach().cpu().numpy() for k, v in arrays.items()}
+
+
+# -- summary ----------------------------------------------------------------------------------------
+def _times(x: float) -> str:
+    return f"{x:.0f}" if x >= 10 else f"{x:.2g}"
+
+
+def summary(name: str, metrics: dict[str, Any]) -> str:
+    """One line: ``acrobot: success, swing-up 3.2 s, 0.7 ms/step, 14x real time``."""
+    if metrics.get("status") not in (None, "ok"):
+        return f"{name}: {metrics['status']}: {metrics.get('error')}"
+    t_up = metrics.get("swingup_time")
+    if metrics.get("success"):
+        outcome = f"success, swing-up {t_up:.1f} s"
+    elif t_up is not None and math.isfinite(t_up):
+        outcome = f"failure, upright only from {t_up:.1f} s"
+    else:
+        outcome = "failure, not upright at the end"
+    ms, rtf = metrics.get("compute_ms_p50"), metrics.get("realtime_factor")
+    parts = [f"{name}: {outcome}"]
+    if ms is not None:
+        parts.append(f"{ms:.1f} ms/step")
+    if rtf is not None:
+        parts.append(f"{_times(rtf)}x real time")
+    return ", ".join(parts)

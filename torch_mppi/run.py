@@ -1,0 +1,171 @@
+"""The Hydra app: ``python -m torch_mppi.run [group=option ...] [key=value ...]`` (or the ``torch-mppi`` script).
+
+One run composes ``conf/``, checks and builds every object (:func:`torch_mppi.config.build`), runs one closed-loop
+episode and leaves in its Hydra output folder the composed config (``.hydra/``, plus the resolved
+``config.yaml``), ``metrics.json``, ``episode.npz`` and ``manifest.json``. The real work is :func:`run`, a plain
+function of a config and a folder, so that tests and scripts can call it after ``hydra.compose``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.types import RunMode
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from torch_mppi import outputs
+from torch_mppi.config import Built, ConfigError, build
+from torch_mppi.metrics import evaluate
+from torch_mppi.sim import Observer, simulate
+
+
+def _conf_dir() -> Path:
+    """``conf/`` of the checkout this module runs from, else the copy shipped inside the wheel."""
+    here = Path(__file__).resolve().parent
+    repo_conf = here.parent / "conf"
+    if (repo_conf / "config.yaml").is_file() and (here.parent / "pyproject.toml").is_file():
+        return repo_conf
+    return here / "conf"
+
+
+CONF_DIR = _conf_dir()
+
+
+def make_observers(cfg: DictConfig, output_dir: Path, built: Built) -> list[Observer]:
+    """Observers that watch the loop for this run (a recorder goes here); none yet."""
+    return []
+
+
+def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
+    """``["a.b=1", "+c=x"]`` -> ``{"a.b": "1", "c": "x"}``."""
+    parsed = {}
+    for item in overrides:
+        key, _, value = item.partition("=")
+        parsed[key.lstrip("+~")] = value
+    return parsed
+
+
+def swept_keys(sweep_dir: Path) -> list[str]:
+    """The keys a multirun sweeps over, read from its ``multirun.yaml`` (``a=1,2`` or ``a=range(3)``)."""
+    path = sweep_dir / "multirun.yaml"
+    if not path.is_file():
+        return []
+    task = OmegaConf.load(path).hydra.overrides.task
+    parsed = OverridesParser.create().parse_overrides(list(task))
+    return [o.get_key_element().lstrip("+~") for o in parsed if o.is_sweep_override()]
+
+
+def _fail(output_dir: Path, manifest: dict, metrics: dict, status: str, error: str) -> None:
+    metrics.update(status=status, error=error, success=False)
+    outputs.write_json(output_dir / "metrics.json", metrics)
+    manifest.update(end_time=outputs.now(), status=status)
+    outputs.write_json(output_dir / "manifest.json", manifest)
+
+
+def run(
+    cfg: DictConfig,
+    output_dir: str | Path,
+    overrides: Sequence[str] = (),
+    swept: Sequence[str] = (),
+    observers: Sequence[Observer] = (),
+) -> dict[str, Any]:
+    """Build, run one episode, and write its outputs into ``output_dir``; returns the metrics.
+
+    Args:
+        cfg: a composed config (``conf/config.yaml`` and its groups).
+        output_dir: the run's folder (created if missing).
+        overrides: the command-line overrides of this run (``key=value``), recorded in the metrics.
+        swept: the keys among them that a multirun sweeps over.
+        observers: more observers of the loop, besides those of :func:`make_observers`.
+
+    Raises:
+        ConfigError: a value is not accepted (before any rollout; ``metrics.json`` records the error).
+    """
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if cfg.threads is not None and cfg.threads >= 1:
+        torch.set_num_threads(cfg.threads)
+    given = parse_overrides(overrides)
+    metrics: dict[str, Any] = {
+        "status": "running",
+        "system": cfg.system.name,
+        "overrides": given,
+        "swept": {k: v for k, v in given.items() if k in set(swept)},
+        "override_dirname": ",".join(overrides),
+    }
+    manifest = outputs.manifest(cfg.sim.seed, str(cfg.device), str(cfg.dtype))
+    outputs.write_json(out / "manifest.json", manifest)
+    try:
+        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        built = build(cfg)
+    except ConfigError as err:
+        _fail(out, manifest, metrics, "config_error", str(err))
+        raise
+    except Exception as err:  # an interpolation that does not resolve, or a build that fails unexpectedly
+        _fail(out, manifest, metrics, "config_error", f"config error: {err}".replace("\n", " "))
+        raise ConfigError(metrics["error"]) from err
+    steps = int(round(built.sim["duration"] / built.sim["dt"]))
+    tape = outputs.Tape(built.x0, built.sim["dt"])
+    watchers = [tape, *make_observers(cfg, out, built), *observers]
+    bar = tqdm(total=steps, desc=built.name, unit="step", disable=not cfg.progress, file=sys.stderr, mininterval=0.5)
+    started = time.perf_counter()
+    try:
+        episode = simulate(
+            built.controller, built.plant, built.x0, **built.sim, observers=watchers, progress=lambda k, n: bar.update()
+        )
+    except BaseException as err:  # keep what was recorded, even on Ctrl-C
+        bar.close()
+        outputs.save_npz(out / "episode.npz", tape.arrays())
+        metrics.update(steps=tape.steps, steps_total=steps)
+        _fail(out, manifest, metrics, "error", f"{type(err).__name__}: {err}")
+        raise
+    bar.close()
+    metrics.update(outputs.jsonable(evaluate(built.model, episode)))
+    metrics.update(
+        status="ok",
+        duration=float(episode.time[-1]),
+        steps=steps,
+        wall_time=time.perf_counter() - started,
+        kept_plan_count=episode.kept_plan_count,
+        max_tip_height=float(built.model.tip_height(episode.states).max()),
+        upright_tip_height=built.model.max_tip_height,
+    )
+    metrics["summary"] = outputs.summary(built.name, metrics)
+    outputs.save_npz(out / "episode.npz", outputs.episode_arrays(episode))
+    outputs.write_json(out / "metrics.json", metrics)
+    manifest.update(end_time=outputs.now(), status="ok", torch_threads=torch.get_num_threads())
+    outputs.write_json(out / "manifest.json", manifest)
+    return metrics
+
+
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
+def main(cfg: DictConfig) -> float | None:
+    """The entry point: one run into Hydra's output folder; returns the episode's cost (for sweepers)."""
+    hc = HydraConfig.get()
+    multirun = hc.mode == RunMode.MULTIRUN
+    swept = swept_keys(Path(hc.sweep.dir)) if multirun else []
+    try:
+        metrics = run(cfg, hc.runtime.output_dir, list(hc.overrides.task), swept)
+    except ConfigError as err:
+        print(err, file=sys.stderr)
+        if multirun:
+            raise  # Hydra records this job as failed and goes on with the others
+        sys.exit(2)
+    print(metrics["summary"])
+    return metrics.get("cost")
+
+
+if __name__ == "__main__":
+    # call the module's main under its importable name, so that launchers pickle it by reference
+    from torch_mppi.run import main as _main
+
+    _main()
