@@ -13,8 +13,8 @@ import math
 import re
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field, make_dataclass
-from typing import Any, Optional
+from dataclasses import dataclass, field, fields, is_dataclass, make_dataclass
+from typing import Any
 
 import torch
 from hydra.core.config_store import ConfigStore
@@ -26,9 +26,6 @@ from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState, swingup_cos
 from torch_mppi.noise import GaussianNoise
 from torch_mppi.sim import mismatched
 from torch_mppi.systems import Acrobot, CartPole, ControlAffineSystem, Pendulum, TwoLinkArm
-
-# Optional[...] rather than X | None: OmegaConf reads these annotations at runtime on Python 3.10.
-# ruff: noqa: UP007
 
 SYSTEMS: dict[str, type[ControlAffineSystem]] = {
     "acrobot": Acrobot,
@@ -46,7 +43,7 @@ def _system_schema(name: str, system: type[ControlAffineSystem]) -> type:
     fields = [
         ("name", str, field(default=name)),
         ("u_max", float, field(default=system.default_u_max)),
-        ("u_min", Optional[float], field(default=None)),  # None: -u_max
+        ("u_min", float | None, field(default=None)),  # None: -u_max
     ]
     fields += [(param, float, field(default=value)) for param, value in system.defaults.items()]
     return make_dataclass(f"{system.__name__}Config", fields)
@@ -63,10 +60,10 @@ class SwingupCostConfig:
     energy: float = 1.0
     tip: float = 0.2
     control: float = 1e-3
-    lqr_q: Optional[list[float]] = None
+    lqr_q: list[float] | None = None
     lqr_r: float = 1.0
     cap: float = 100.0
-    state: Optional[list[float]] = None
+    state: list[float] | None = None
 
 
 @dataclass
@@ -74,9 +71,9 @@ class QuadraticCostConfig:
     """``e^T diag(state) e + control |u|^2`` running and ``e^T diag(terminal) e`` terminal (None: no terminal)."""
 
     name: str = "quadratic"
-    state: Optional[list[float]] = None  # None: 10 on positions and angles, 1 on velocities
+    state: list[float] | None = None  # None: 10 on positions and angles, 1 on velocities
     control: float = 1e-3
-    terminal: Optional[list[float]] = None
+    terminal: list[float] | None = None
 
 
 @dataclass
@@ -84,8 +81,8 @@ class GaussianNoiseConfig:
     """``N(0, std^2 I)``, or ``N(0, sigma)`` when the full covariance ``sigma`` is given."""
 
     name: str = "gaussian"
-    std: Optional[float] = 3.0
-    sigma: Optional[list[list[float]]] = None
+    std: float | None = 3.0
+    sigma: list[list[float]] | None = None
 
 
 @dataclass
@@ -105,8 +102,8 @@ class MPPIConfig:
     information_cost: bool = False
     keep_nominal: bool = True
     keep_zero: bool = True
-    u_min: Optional[float] = None  # None: the system's bounds
-    u_max: Optional[float] = None
+    u_min: float | None = None  # None: the system's bounds
+    u_max: float | None = None
     u_init: float = 0.0
     seed: int = "${sim.seed}"  # type: ignore[assignment]
 
@@ -117,7 +114,7 @@ class MismatchConfig:
 
     relative: float = 0.1
     mode: str = "fixed"  # fixed | uniform
-    names: Optional[list[str]] = None
+    names: list[str] | None = None
 
 
 @dataclass
@@ -130,7 +127,7 @@ class SimConfig:
     process_noise_std: float = 0.0
     substeps: int = 1
     seed: int = 0
-    initial_state: Optional[list[float]] = None
+    initial_state: list[float] | None = None
     mismatch: MismatchConfig = field(default_factory=MismatchConfig)
 
 
@@ -145,7 +142,7 @@ class Config:
     sim: Any = MISSING
     device: str = "cpu"
     dtype: str = "float32"
-    threads: Optional[int] = None
+    threads: int | None = None
     progress: bool = True
 
 
@@ -154,12 +151,12 @@ def register() -> None:
     cs = ConfigStore.instance()
     cs.store(name="schema_config", node=Config)
     for name, schema in SYSTEM_SCHEMAS.items():
-        cs.store(group="system", name=f"schema_{name}", node=schema)
-    cs.store(group="cost", name="schema_swingup", node=SwingupCostConfig)
-    cs.store(group="cost", name="schema_quadratic", node=QuadraticCostConfig)
-    cs.store(group="noise", name="schema_gaussian", node=GaussianNoiseConfig)
-    cs.store(group="controller", name="schema_mppi", node=MPPIConfig)
-    cs.store(group="sim", name="schema_sim", node=SimConfig)
+        cs.store(group="schema/system", name=name, node=schema)
+    cs.store(group="schema/cost", name="swingup", node=SwingupCostConfig)
+    cs.store(group="schema/cost", name="quadratic", node=QuadraticCostConfig)
+    cs.store(group="schema/noise", name="gaussian", node=GaussianNoiseConfig)
+    cs.store(group="schema/controller", name="mppi", node=MPPIConfig)
+    cs.store(group="schema/sim", name="sim", node=SimConfig)
 
 
 register()
@@ -223,6 +220,24 @@ class Built:
     x0: torch.Tensor  # (nx,)
     sim: dict[str, Any]  # keyword arguments of torch_mppi.sim.simulate
     name: str  # the system's name
+
+
+def refuse_unknown_keys(cfg: DictConfig) -> None:
+    """Refuse keys that no schema has (added with ``+key=value``, which bypasses Hydra's check)."""
+    nodes = {"": cfg, **{k: cfg[k] for k in ("system", "cost", "noise", "controller", "sim")}}
+    nodes["sim.mismatch"] = cfg.sim.mismatch
+    for path, node in nodes.items():
+        schema = OmegaConf.get_type(node)
+        if not is_dataclass(schema):
+            continue
+        known = [f.name for f in fields(schema)]
+        for key in node.keys():
+            if key not in known:
+                full = f"{path}.{key}" if path else str(key)
+                raise _error(
+                    f"{full}={node[key]!r} is not accepted: {schema.__name__} has no key {key!r} "
+                    f"(its keys: {', '.join(known)})"
+                )
 
 
 def resolve_device(cfg: DictConfig) -> tuple[torch.device, torch.dtype]:
@@ -343,6 +358,7 @@ def build(cfg: DictConfig) -> Built:
     Raises:
         ConfigError: the first value that is not accepted, as one line naming its key.
     """
+    refuse_unknown_keys(cfg)
     device, dtype = resolve_device(cfg)
     model = build_system(cfg, device, dtype)
     cost = build_cost(cfg, model)

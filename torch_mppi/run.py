@@ -17,7 +17,6 @@ from typing import Any
 import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
-from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
@@ -25,6 +24,7 @@ from tqdm import tqdm
 from torch_mppi import outputs
 from torch_mppi.config import Built, ConfigError, build
 from torch_mppi.metrics import evaluate
+from torch_mppi.report import parse_overrides, swept_keys
 from torch_mppi.sim import Observer, simulate
 
 
@@ -43,25 +43,6 @@ CONF_DIR = _conf_dir()
 def make_observers(cfg: DictConfig, output_dir: Path, built: Built) -> list[Observer]:
     """Observers that watch the loop for this run (a recorder goes here); none yet."""
     return []
-
-
-def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
-    """``["a.b=1", "+c=x"]`` -> ``{"a.b": "1", "c": "x"}``."""
-    parsed = {}
-    for item in overrides:
-        key, _, value = item.partition("=")
-        parsed[key.lstrip("+~")] = value
-    return parsed
-
-
-def swept_keys(sweep_dir: Path) -> list[str]:
-    """The keys a multirun sweeps over, read from its ``multirun.yaml`` (``a=1,2`` or ``a=range(3)``)."""
-    path = sweep_dir / "multirun.yaml"
-    if not path.is_file():
-        return []
-    task = OmegaConf.load(path).hydra.overrides.task
-    parsed = OverridesParser.create().parse_overrides(list(task))
-    return [o.get_key_element().lstrip("+~") for o in parsed if o.is_sweep_override()]
 
 
 def _fail(output_dir: Path, manifest: dict, metrics: dict, status: str, error: str) -> None:

@@ -1,5 +1,5 @@
 # MPPI (torch_mppi.controllers.MPPI). The plan is `horizon` knots `dt` apart, replanned every control_dt.
 defaults:
-  - schema_mppi
+  - /schema/controller/mppi@_here_
   - _self_
 name: mppi

@@ -1,6 +1,6 @@
 # Knot perturbations eps ~ N(0, Sigma): Sigma = std^2 I, or a full covariance sigma (nu x nu), which then
 # replaces std. The default std follows the system (tuning/).
 defaults:
-  - schema_gaussian
+  - /schema/noise/gaussian@_here_
   - _self_
 name: gaussian

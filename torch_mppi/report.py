@@ -1,0 +1,206 @@
+"""Collect a sweep: ``python -m torch_mppi.report MULTIRUN_DIR [--out DIR]``.
+
+Reads every job folder of a Hydra multirun (``.hydra/overrides.yaml`` and ``metrics.json``) into one table,
+written as ``report.csv`` and ``report.md``, and plots the success rate and the cost against each swept
+parameter (``report_<key>.png``). A job without ``metrics.json`` (it died) or with an error recorded in it is
+listed as failed; the plots use the finished jobs and say how many failed at each value.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import re
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+METRICS = (
+    "success", "swingup_time", "cost", "energy", "effort", "smoothness", "compute_ms_p50", "compute_ms_p95",
+    "realtime_factor",
+)  # fmt: skip
+
+
+def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
+    """``["a.b=1", "+c=x"]`` -> ``{"a.b": "1", "c": "x"}``."""
+    parsed = {}
+    for item in overrides:
+        key, _, value = item.partition("=")
+        parsed[key.lstrip("+~")] = value
+    return parsed
+
+
+def swept_keys(sweep_dir: Path) -> list[str]:
+    """The keys a multirun sweeps over, read from its ``multirun.yaml`` (``a=1,2``, ``a=range(3)``, ...)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    path = Path(sweep_dir) / "multirun.yaml"
+    if not path.is_file():
+        return []
+    task = OmegaConf.load(path).hydra.overrides.task
+    parsed = OverridesParser.create().parse_overrides(list(task))
+    return [o.get_key_element().lstrip("+~") for o in parsed if o.is_sweep_override()]
+
+
+def _job_order(path: Path) -> tuple:
+    return tuple((0, int(p), "") if p.isdigit() else (1, 0, p) for p in path.parts)
+
+
+def find_jobs(sweep_dir: Path) -> list[Path]:
+    """Job folders under ``sweep_dir``: those holding ``.hydra/overrides.yaml`` or ``metrics.json``."""
+    found = {p.parent.parent for p in sweep_dir.rglob(".hydra/overrides.yaml")}
+    found |= {p.parent for p in sweep_dir.rglob("metrics.json")}
+    found = {p for p in found if ".submitit" not in p.parts and p != sweep_dir}
+    return sorted(found, key=lambda p: _job_order(p.relative_to(sweep_dir)))
+
+
+def load_job(sweep_dir: Path, job: Path) -> dict[str, Any]:
+    """One row: the job, its status (``ok`` or ``failed``), its overrides, its metrics and any error."""
+    row: dict[str, Any] = {"job": str(job.relative_to(sweep_dir)), "status": "failed", "error": None}
+    overrides_file = job / ".hydra" / "overrides.yaml"
+    overrides = list(OmegaConf.load(overrides_file)) if overrides_file.is_file() else []
+    metrics_file = job / "metrics.json"
+    metrics: dict[str, Any] = {}
+    if metrics_file.is_file():
+        try:
+            metrics = json.loads(metrics_file.read_text())
+        except json.JSONDecodeError as err:
+            row["error"] = f"metrics.json unreadable: {err}"
+    else:
+        row["error"] = "no metrics.json (the job died before writing it)"
+    row["overrides"] = parse_overrides(overrides) or metrics.get("overrides", {})
+    if metrics:
+        if metrics.get("status") == "ok" and not metrics.get("error"):
+            row["status"] = "ok"
+        else:
+            row["error"] = metrics.get("error") or f"status {metrics.get('status')!r}"
+    row.update({name: metrics.get(name) for name in METRICS})
+    return row
+
+
+def collect(sweep_dir: Path) -> tuple[list[dict[str, Any]], list[str]]:
+    """Every job's row and the swept keys (from ``multirun.yaml``, plus any override that differs between jobs)."""
+    rows = [load_job(sweep_dir, job) for job in find_jobs(sweep_dir)]
+    keys = swept_keys(sweep_dir)
+    for key in dict.fromkeys(k for row in rows for k in row["overrides"]):
+        values = {row["overrides"].get(key) for row in rows}
+        if len(values) > 1 and key not in keys:
+            keys.append(key)
+    for row in rows:
+        row.update({key: row["overrides"].get(key) for key in keys})
+    return rows, keys
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def write_tables(rows: list[dict[str, Any]], keys: list[str], out: Path) -> tuple[Path, Path]:
+    """``report.csv`` (full precision) and ``report.md``; returns their paths."""
+    columns = ["job", "status", *keys, *METRICS, "error"]
+    csv_path, md_path = out / "report.csv", out / "report.md"
+    with csv_path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for row in rows:
+        cells = [_cell(row.get(c)).replace("|", "\\|").replace("\n", " ") for c in columns]
+        lines.append("| " + " | ".join(cells) + " |")
+    failed = [row for row in rows if row["status"] != "ok"]
+    ok = len(rows) - len(failed)
+    lines += ["", f"{len(rows)} jobs: {ok} finished, {sum(bool(r['success']) for r in rows)} succeeded, "
+              f"{len(failed)} failed."]  # fmt: skip
+    if failed:
+        lines += ["", "Failed jobs:", *[f"- {row['job']}: {row['error']}" for row in failed]]
+    md_path.write_text("\n".join(lines) + "\n")
+    return csv_path, md_path
+
+
+def _sorted_values(values: list[str]) -> list[str]:
+    try:
+        return sorted(values, key=float)
+    except ValueError:
+        return sorted(values)
+
+
+def plot(rows: list[dict[str, Any]], key: str, out: Path) -> Path:
+    """Success rate and cost against the values of ``key`` (each value a category on the x axis)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    values = _sorted_values(list({str(row[key]) for row in rows}))
+    rate, mean_cost, points, labels = [], [], [], []
+    for i, value in enumerate(values):
+        group = [row for row in rows if str(row[key]) == value]
+        done = [row for row in group if row["status"] == "ok"]
+        rate.append(sum(bool(row["success"]) for row in done) / len(done) if done else math.nan)
+        costs = [row["cost"] for row in done if row["cost"] is not None]
+        mean_cost.append(sum(costs) / len(costs) if costs else math.nan)
+        points += [(i, c) for c in costs]
+        failed = len(group) - len(done)
+        labels.append(f"{value}\n({len(done)} finished" + (f", {failed} failed)" if failed else ")"))
+    x = list(range(len(values)))
+    fig, (ax_rate, ax_cost) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    ax_rate.bar(x, [0.0 if math.isnan(r) else r for r in rate], color="tab:green")
+    for i, r in enumerate(rate):
+        if math.isnan(r):
+            ax_rate.text(i, 0.5, "all failed", ha="center", color="tab:red")
+    ax_rate.set(ylim=(0, 1.05), ylabel="success rate (finished runs)", title=f"success vs {key}")
+    ax_cost.plot(x, mean_cost, "o-", color="tab:blue", label="mean")
+    if points:
+        ax_cost.scatter(*zip(*points), s=12, color="tab:gray", alpha=0.7, label="runs")
+    ax_cost.set(ylabel="episode cost", title=f"cost vs {key}")
+    ax_cost.legend()
+    for ax in (ax_rate, ax_cost):
+        ax.set_xticks(x, labels)
+        ax.set_xlabel(key)
+    path = out / f"report_{re.sub(r'[^A-Za-z0-9_.-]+', '_', key)}.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def report(sweep_dir: str | Path, out: str | Path | None = None) -> dict[str, Any]:
+    """Write the tables and plots of a sweep into ``out`` (default: the sweep folder); returns what was written."""
+    sweep_dir = Path(sweep_dir)
+    out = sweep_dir if out is None else Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows, keys = collect(sweep_dir)
+    csv_path, md_path = write_tables(rows, keys, out)
+    plots = [plot(rows, key, out) for key in keys] if rows else []
+    return {"rows": rows, "swept": keys, "csv": csv_path, "markdown": md_path, "plots": plots}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m torch_mppi.report", description=__doc__.splitlines()[0])
+    parser.add_argument("sweep_dir", type=Path, help="a Hydra multirun folder (multirun/DATE/TIME)")
+    parser.add_argument("--out", type=Path, default=None, help="where to write (default: the sweep folder)")
+    args = parser.parse_args(argv)
+    if not args.sweep_dir.is_dir():
+        print(f"report: {args.sweep_dir} is not a folder", file=sys.stderr)
+        return 2
+    result = report(args.sweep_dir, args.out)
+    if not result["rows"]:
+        print(f"report: no job folders under {args.sweep_dir}", file=sys.stderr)
+        return 1
+    print(result["markdown"].read_text(), end="")
+    print(f"wrote {result['csv']}, {result['markdown']}" + "".join(f", {p}" for p in result["plots"]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
