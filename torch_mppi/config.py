@@ -295,7 +295,13 @@ def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
         _checks.one_of("name", node.name, ("gaussian",))
     with keyed("noise", node.keys(), {"noise sigma": "sigma", "noise std": "std"}):
         if node.sigma is not None:
-            sigma = torch.tensor(OmegaConf.to_container(node.sigma), dtype=model.dtype)
+            rows = OmegaConf.to_container(node.sigma)
+            if len(rows) != model.nu or any(len(row) != model.nu for row in rows):
+                raise _error(
+                    f"noise.sigma={rows} is not accepted: a {model.nu} x {model.nu} covariance (a row and a column "
+                    f"per control {', '.join(model.control_names)}) is accepted"
+                )
+            sigma = torch.tensor(rows, dtype=model.dtype)
             return GaussianNoise(model.nu, sigma=sigma, dtype=model.dtype, device=model.device)
         return GaussianNoise(model.nu, std=node.std, dtype=model.dtype, device=model.device)
 

@@ -135,6 +135,25 @@ def _sorted_values(values: list[str]) -> list[str]:
         return sorted(values)
 
 
+def by_value(rows: list[dict[str, Any]], key: str) -> list[dict[str, Any]]:
+    """Per value of ``key`` (sorted): jobs, finished, failed, success rate and mean cost over the finished."""
+    groups = []
+    for value in _sorted_values(list({str(row[key]) for row in rows})):
+        group = [row for row in rows if str(row[key]) == value]
+        done = [row for row in group if row["status"] == "ok"]
+        costs = [row["cost"] for row in done if row["cost"] is not None]
+        groups.append({
+            "value": value,
+            "jobs": len(group),
+            "finished": len(done),
+            "failed": len(group) - len(done),
+            "success_rate": sum(bool(row["success"]) for row in done) / len(done) if done else math.nan,
+            "mean_cost": sum(costs) / len(costs) if costs else math.nan,
+            "costs": costs,
+        })  # fmt: skip
+    return groups
+
+
 def plot(rows: list[dict[str, Any]], key: str, out: Path) -> Path:
     """Success rate and cost against the values of ``key`` (each value a category on the x axis)."""
     import matplotlib
@@ -142,25 +161,19 @@ def plot(rows: list[dict[str, Any]], key: str, out: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    values = _sorted_values(list({str(row[key]) for row in rows}))
-    rate, mean_cost, points, labels = [], [], [], []
-    for i, value in enumerate(values):
-        group = [row for row in rows if str(row[key]) == value]
-        done = [row for row in group if row["status"] == "ok"]
-        rate.append(sum(bool(row["success"]) for row in done) / len(done) if done else math.nan)
-        costs = [row["cost"] for row in done if row["cost"] is not None]
-        mean_cost.append(sum(costs) / len(costs) if costs else math.nan)
-        points += [(i, c) for c in costs]
-        failed = len(group) - len(done)
-        labels.append(f"{value}\n({len(done)} finished" + (f", {failed} failed)" if failed else ")"))
-    x = list(range(len(values)))
+    groups = by_value(rows, key)
+    x = list(range(len(groups)))
+    labels = [f"{g['value']}\n({g['finished']} finished" + (f", {g['failed']} failed)" if g["failed"] else ")")
+              for g in groups]  # fmt: skip
+    rate = [g["success_rate"] for g in groups]
     fig, (ax_rate, ax_cost) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     ax_rate.bar(x, [0.0 if math.isnan(r) else r for r in rate], color="tab:green")
     for i, r in enumerate(rate):
         if math.isnan(r):
             ax_rate.text(i, 0.5, "all failed", ha="center", color="tab:red")
     ax_rate.set(ylim=(0, 1.05), ylabel="success rate (finished runs)", title=f"success vs {key}")
-    ax_cost.plot(x, mean_cost, "o-", color="tab:blue", label="mean")
+    ax_cost.plot(x, [g["mean_cost"] for g in groups], "o-", color="tab:blue", label="mean")
+    points = [(i, c) for i, g in enumerate(groups) for c in g["costs"]]
     if points:
         ax_cost.scatter(*zip(*points), s=12, color="tab:gray", alpha=0.7, label="runs")
     ax_cost.set(ylabel="episode cost", title=f"cost vs {key}")

@@ -1,0 +1,219 @@
+"""conf/ and torch_mppi/config.py: every option of every group composes and builds; bad values are refused
+before any rollout with one line naming the key; the CLI exits non-zero for each."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from torch_mppi.config import ConfigError, build
+from torch_mppi.run import CONF_DIR
+
+REPO = Path(__file__).resolve().parents[1]
+GROUPS = ("system", "cost", "noise", "controller", "sim", "tuning", "experiment")
+TINY = ["controller.num_samples=8", "sim.duration=0.05", "progress=false"]
+
+
+def options(group: str) -> list[str]:
+    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+
+
+def compose_cfg(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+def env() -> dict[str, str]:
+    e = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    e["PYTHONPATH"] = str(REPO) + os.pathsep + e.get("PYTHONPATH", "")
+    return e
+
+
+def test_conf_dir_is_the_checkouts():
+    assert CONF_DIR == REPO / "conf"
+    assert {p.name for p in CONF_DIR.iterdir() if p.is_dir()} == set(GROUPS)
+
+
+@pytest.mark.parametrize("group_option", [(g, o) for g in GROUPS for o in options(g)], ids="{0[0]}={0[1]}".format)
+def test_every_option_composes_and_builds(group_option):
+    group, option = group_option
+    cfg = compose_cfg(f"{group}={option}", *TINY)
+    built = build(cfg)
+    assert built.controller.num_samples == 8
+    assert built.x0.shape == (built.model.nx,)
+    OmegaConf.to_yaml(cfg, resolve=True)  # every interpolation resolves
+
+
+@pytest.mark.parametrize("system", options("system"))
+def test_defaults_follow_the_system(system):
+    cfg = compose_cfg(f"system={system}")
+    assert cfg.system.name == system
+    tuning = OmegaConf.load(CONF_DIR / "tuning" / f"{system}.yaml")
+    assert cfg.noise.std == tuning.noise.std and cfg.sim.duration == tuning.sim.duration
+    cost = OmegaConf.load(CONF_DIR / "cost" / f"{system}_swingup.yaml")
+    assert cfg.cost.name == cost.name and cfg.cost.state == cost.get("state")
+    built = build(cfg)
+    assert built.model.nu == built.noise.nu
+
+
+def test_measured_defaults():
+    acrobot, cartpole = compose_cfg(), compose_cfg("system=cartpole")
+    assert acrobot.system.name == "acrobot" and acrobot.system.u_max == 20.0 and acrobot.noise.std == 3.0
+    assert acrobot.sim.duration == 10.0 and acrobot.sim.dt == 0.01 and acrobot.sim.control_noise_std == 1.0
+    assert acrobot.sim.mismatch.relative == 0.1 and acrobot.sim.mismatch.mode == "fixed"
+    c = acrobot.controller
+    assert (c.num_samples, c.horizon, c.dt, c.control_dt, c.lambda_) == (1024, 10, 0.05, 0.01, 0.1)
+    assert (c.interpolation, c.integrator, c.temperature, c.information_cost) == ("hold", "rk4", "relative", False)
+    assert cartpole.system.u_max == 50.0 and cartpole.noise.std == 20.0 and cartpole.sim.duration == 5.0
+    assert list(cartpole.cost.state) == [1.0, 0.0, 0.0, 0.0]
+    for name in ("acrobot", "cartpole"):
+        preset = compose_cfg(f"experiment={name}_swingup")
+        plain = compose_cfg(f"system={name}")
+        assert OmegaConf.to_container(preset, resolve=True) == OmegaConf.to_container(plain, resolve=True)
+
+
+def test_build_device_dtype_and_plant():
+    built = build(compose_cfg("dtype=float64", "sim.mismatch.relative=0.2"))
+    assert built.model.dtype == torch.float64 and built.x0.dtype == torch.float64
+    assert torch.allclose(built.plant.m2, 1.2 * built.model.m2) and torch.allclose(built.plant.I2, 1.2 * built.model.I2)
+    assert torch.allclose(built.plant.l1, built.model.l1)
+    built = build(compose_cfg("system=two_link_arm", "noise.sigma=[[4.0,1.0],[1.0,9.0]]"))
+    assert torch.allclose(built.noise.sigma, torch.tensor([[4.0, 1.0], [1.0, 9.0]]))
+    uniform = build(compose_cfg("sim.mismatch.mode=uniform", "sim.mismatch.names=[m1]", "sim.seed=3")).plant.m1
+    assert uniform == build(compose_cfg("sim.mismatch.mode=uniform", "sim.mismatch.names=[m1]", "sim.seed=3")).plant.m1
+    x0 = build(compose_cfg("system=pendulum", "sim.initial_state=[0.1,0.0]")).x0
+    assert x0.tolist() == pytest.approx([0.1, 0.0])
+
+
+# key named in the message, override; all are refused before any rollout
+RANGE_ERRORS = [
+    ("controller.lambda_", "controller.lambda_=-1.0"),
+    ("controller.lambda_", "controller.lambda_=0"),
+    ("controller.num_samples", "controller.num_samples=0"),
+    ("controller.horizon", "controller.horizon=0"),
+    ("controller.dt", "controller.dt=0"),
+    ("controller.dt", "controller.dt=-0.05"),
+    ("controller.control_dt", "controller.control_dt=0.02"),
+    ("controller.control_dt", "controller.control_dt=1.0"),  # longer than the horizon
+    ("controller.substeps", "controller.substeps=0"),
+    ("controller.interpolation", "controller.interpolation=cubic"),
+    ("controller.integrator", "controller.integrator=midpoint"),
+    ("controller.temperature", "controller.temperature=hot"),
+    ("controller.u_min", "controller.u_min=5 controller.u_max=1"),
+    ("system.u_min", "system.u_min=20"),
+    ("system.u_max", "system.u_max=-1"),
+    ("system.m1", "system.m1=-1"),
+    ("system.name", "system.name=rocket"),
+    ("noise.sigma", "noise.sigma=[[-1.0]]"),
+    ("noise.sigma", "system=two_link_arm noise.sigma=[[1.0,2.0],[2.0,1.0]]"),  # not positive definite
+    ("noise.sigma", "system=two_link_arm noise.sigma=[[1.0,0.0],[1.0,1.0]]"),  # not symmetric
+    ("noise.sigma", "system=two_link_arm noise.sigma=[[1.0]]"),  # not 2 x 2
+    ("noise.sigma", "noise.sigma=[[1.0,0.0],[0.0,1.0]]"),  # not 1 x 1
+    ("noise.std", "noise.std=0"),
+    ("sim.duration", "sim.duration=-1"),
+    ("sim.duration", "sim.duration=0.001"),  # shorter than one control period
+    ("sim.dt", "sim.dt=0"),
+    ("sim.control_noise_std", "sim.control_noise_std=-1"),
+    ("sim.substeps", "sim.substeps=0"),
+    ("sim.initial_state", "sim.initial_state=[0.0,0.0]"),
+    ("sim.mismatch.relative", "sim.mismatch.relative=-0.1"),
+    ("sim.mismatch.mode", "sim.mismatch.mode=normal"),
+    ("sim.mismatch.names", "sim.mismatch.names=[m3]"),
+    ("cost.lqr_q", "cost.lqr_q=[1.0,2.0]"),
+    ("cost.lqr_r", "cost.lqr_r=0"),
+    ("cost.energy", "cost.energy=-1"),
+    ("device", "device=tpu"),
+    ("dtype", "dtype=float16"),
+    ("threads", "threads=0"),
+    ("controller.foo", "+controller.foo=1"),  # + bypasses Hydra's schema check, build does not
+    ("bar", "+bar=1"),
+]
+
+
+@pytest.mark.parametrize("key,override", RANGE_ERRORS, ids=[o for _, o in RANGE_ERRORS])
+def test_range_errors_name_the_key(key, override):
+    cfg = compose_cfg(*override.split())
+    with pytest.raises(ConfigError) as err:
+        build(cfg)
+    message = str(err.value)
+    assert message.startswith("config error: ") and "\n" not in message
+    assert f"{key}=" in message, message
+
+
+def test_cuda_refused_without_a_gpu():
+    if torch.cuda.is_available():
+        pytest.skip("a GPU is visible")
+    with pytest.raises(ConfigError, match="device='cuda' is not accepted"):
+        build(compose_cfg("device=cuda"))
+
+
+# the catalogue through the real entry point: Hydra's own refusals (exit 1) and ours (exit 2)
+CATALOGUE = [
+    ("controller.foo", "controller.foo=1", 1),  # unknown key
+    ("system.m3", "system.m3=1", 1),  # unknown key
+    ("controller.num_samples", "controller.num_samples=abc", 1),  # wrong type
+    ("sim.duration", "sim.duration=long", 1),  # wrong type
+    ("system/rocket", "system=rocket", 1),  # unknown system
+    ("controller.lambda_", "controller.lambda_=-1", 2),
+    ("controller.lambda_", "controller.lambda_=0", 2),
+    ("controller.num_samples", "controller.num_samples=0", 2),
+    ("controller.horizon", "controller.horizon=0", 2),
+    ("controller.dt", "controller.dt=0", 2),
+    ("system.u_min", "system.u_min=30", 2),
+    ("noise.sigma", "noise.sigma=[[-1.0]]", 2),
+    ("sim.duration", "sim.duration=-1", 2),
+]
+
+# runs the entry point once per override in one interpreter (one torch import), as the console script would
+_DRIVER = """
+import contextlib, io, json, sys
+from torch_mppi.run import main
+out = []
+for override, run_dir in json.loads(sys.argv[1]):
+    sys.argv = ["torch-mppi", override, "hydra.run.dir=" + run_dir, "progress=false"]
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            main()
+            code = 0
+        except SystemExit as e:
+            code = e.code
+    out.append({"code": code, "stderr": err.getvalue()})
+print(json.dumps(out))
+"""
+
+
+def test_cli_refuses_the_catalogue(tmp_path):
+    jobs = [(override, str(tmp_path / f"run{i}")) for i, (_, override, _) in enumerate(CATALOGUE)]
+    proc = subprocess.run(
+        [sys.executable, "-c", _DRIVER, json.dumps(jobs)], capture_output=True, text=True, env=env(), cwd=tmp_path,
+        timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads(proc.stdout.strip().splitlines()[-1])
+    for (key, override, code), result in zip(CATALOGUE, results):
+        assert result["code"] == code, (override, result)
+        assert key in result["stderr"], (override, result["stderr"])
+        if code == 2:  # ours: exactly one line, and no episode was run
+            assert result["stderr"].strip().count("\n") == 0 and result["stderr"].startswith("config error: ")
+            run_dir = tmp_path / f"run{CATALOGUE.index((key, override, code))}"
+            assert json.loads((run_dir / "metrics.json").read_text())["status"] == "config_error"
+            assert not (run_dir / "episode.npz").exists()
+
+
+@pytest.mark.parametrize("override,code", [("controller.horizon=0", 2), ("controller.foo=1", 1)])
+def test_cli_exit_code(tmp_path, override, code):
+    proc = subprocess.run(
+        [sys.executable, "-m", "torch_mppi.run", override, f"hydra.run.dir={tmp_path / 'run'}"],
+        capture_output=True, text=True, env=env(), cwd=tmp_path, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == code, proc.stderr
+    assert override.split("=")[0] in proc.stderr

@@ -1,0 +1,92 @@
+"""torch_mppi/report.py on a hand-made multirun folder: finished, failed-with-error and died-silently jobs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+
+from torch_mppi.report import by_value, collect, main, report, swept_keys
+
+SWEEP = ["controller.lambda_=0.1,1", "sim.seed=range(2)", "controller.num_samples=32"]
+
+
+def make_job(sweep: Path, num: int, overrides: list[str], metrics: dict | None) -> None:
+    job = sweep / str(num)
+    (job / ".hydra").mkdir(parents=True)
+    OmegaConf.save(OmegaConf.create(overrides), job / ".hydra" / "overrides.yaml")
+    if metrics is not None:
+        (job / "metrics.json").write_text(json.dumps(metrics))
+
+
+@pytest.fixture
+def sweep(tmp_path) -> Path:
+    sweep = tmp_path / "multirun"
+    sweep.mkdir()
+    OmegaConf.save(OmegaConf.create({"hydra": {"overrides": {"task": SWEEP}}}), sweep / "multirun.yaml")
+    ok = {"status": "ok", "energy": 1.0, "effort": 2.0, "smoothness": 0.1, "compute_ms_p50": 1.0}
+    jobs = [
+        ("0.1", "0", dict(ok, success=True, swingup_time=3.0, cost=10.0)),
+        ("0.1", "1", dict(ok, success=False, swingup_time=None, cost=20.0)),
+        ("1", "0", {"status": "config_error", "error": "config error: x=1 is not accepted", "success": False}),
+        ("1", "1", None),  # died before writing metrics.json
+    ]
+    for num, (lam, seed, metrics) in enumerate(jobs):
+        make_job(sweep, num, [f"controller.lambda_={lam}", f"sim.seed={seed}", "controller.num_samples=32"], metrics)
+    (sweep / ".submitit" / "123").mkdir(parents=True)  # launcher logs are not jobs
+    return sweep
+
+
+def test_swept_keys_from_multirun_yaml(sweep):
+    assert swept_keys(sweep) == ["controller.lambda_", "sim.seed"]
+    assert swept_keys(sweep / "0") == []
+
+
+def test_collect_marks_failed_jobs(sweep):
+    rows, keys = collect(sweep)
+    assert keys == ["controller.lambda_", "sim.seed"]
+    assert [row["job"] for row in rows] == ["0", "1", "2", "3"]
+    assert [row["status"] for row in rows] == ["ok", "ok", "failed", "failed"]
+    assert rows[2]["error"] == "config error: x=1 is not accepted"
+    assert "no metrics.json" in rows[3]["error"]
+    assert rows[3]["controller.lambda_"] == "1" and rows[3]["sim.seed"] == "1"
+
+
+def test_by_value(sweep):
+    rows, _ = collect(sweep)
+    small, large = by_value(rows, "controller.lambda_")
+    assert (small["value"], small["finished"], small["failed"], small["success_rate"]) == ("0.1", 2, 0, 0.5)
+    assert small["mean_cost"] == 15.0
+    assert (large["finished"], large["failed"]) == (0, 2) and math.isnan(large["success_rate"])
+    seed0, _ = by_value(rows, "sim.seed")
+    assert (seed0["jobs"], seed0["finished"], seed0["success_rate"]) == (2, 1, 1.0)
+
+
+def test_report_writes_tables_and_plots(sweep, tmp_path):
+    out = tmp_path / "out"
+    result = report(sweep, out)
+    with (out / "report.csv").open() as f:
+        table = list(csv.DictReader(f))
+    assert [r["status"] for r in table] == ["ok", "ok", "failed", "failed"]
+    assert table[0]["controller.lambda_"] == "0.1" and table[0]["cost"] == "10.0" and table[0]["success"] == "True"
+    markdown = (out / "report.md").read_text()
+    assert markdown.startswith("| job | status | controller.lambda_ | sim.seed | success |")
+    assert "4 jobs: 2 finished, 1 succeeded, 2 failed." in markdown
+    assert "- 2: config error: x=1 is not accepted" in markdown and "- 3: no metrics.json" in markdown
+    assert sorted(p.name for p in result["plots"]) == ["report_controller.lambda_.png", "report_sim.seed.png"]
+    for plot in result["plots"]:
+        assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_main(sweep, tmp_path, capsys):
+    assert main([str(sweep)]) == 0
+    assert "| 0 | ok | 0.1 | 0 | yes | 3 | 10 |" in capsys.readouterr().out
+    assert (sweep / "report.csv").is_file()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main([str(empty)]) == 1
+    assert main([str(tmp_path / "missing")]) == 2

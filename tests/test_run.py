@@ -1,0 +1,171 @@
+"""torch_mppi/run.py: the run function, the CLI into a folder, and sweeps on the basic, joblib and submitit_local
+launchers (tiny episodes: the point is the plumbing, not the swing-up)."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from torch_mppi.config import ConfigError
+from torch_mppi.report import report
+from torch_mppi.run import CONF_DIR, run
+
+REPO = Path(__file__).resolve().parents[1]
+TINY = ["controller.num_samples=16", "sim.duration=0.1", "progress=false"]
+METRIC_KEYS = {
+    "status", "success", "swingup_time", "final_state", "cost", "energy", "effort", "smoothness",
+    "compute_ms_p50", "compute_ms_p95", "realtime_factor", "overrides", "swept", "summary",
+}  # fmt: skip
+MANIFEST_KEYS = {"seed", "git_commit", "packages", "torch_threads", "cpu", "gpu", "start_time", "end_time"}
+
+
+def compose_cfg(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+def env() -> dict[str, str]:
+    e = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    e["PYTHONPATH"] = str(REPO) + os.pathsep + e.get("PYTHONPATH", "")
+    e["MPLBACKEND"] = "Agg"
+    return e
+
+
+def cli(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "torch_mppi.run", *args], capture_output=True, text=True, env=env(), cwd=cwd,
+        timeout=timeout,
+    )  # fmt: skip
+
+
+def test_run_writes_every_output(tmp_path):
+    metrics = run(compose_cfg("system=cartpole", *TINY), tmp_path, overrides=["sim.seed=0"], swept=["sim.seed"])
+    assert METRIC_KEYS <= set(metrics) and metrics["status"] == "ok"
+    assert metrics["success"] is False and metrics["swingup_time"] is None  # 0.1 s cannot swing up
+    assert metrics["swept"] == {"sim.seed": "0"} and metrics["steps"] == 10
+    assert json.loads((tmp_path / "metrics.json").read_text()) == json.loads(json.dumps(metrics))
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert MANIFEST_KEYS <= set(manifest) and manifest["end_time"] and manifest["status"] == "ok"
+    assert manifest["packages"]["torch"] and manifest["packages"]["hydra-core"]
+    with np.load(tmp_path / "episode.npz") as ep:
+        assert ep["states"].shape == (11, 4) and ep["commands"].shape == (10, 1) and ep["applied"].shape == (10, 1)
+        assert ep["costs"].shape == (10,) and ep["time"].shape == (11,) and ep["diag_ess"].shape == (10,)
+        assert np.isfinite(ep["states"]).all()
+    assert "name: cartpole" in (tmp_path / "config.yaml").read_text()
+
+
+def test_run_is_deterministic(tmp_path):
+    cfg = compose_cfg("system=pendulum", *TINY)
+    run(cfg, tmp_path / "a")
+    run(cfg, tmp_path / "b")
+    with np.load(tmp_path / "a" / "episode.npz") as a, np.load(tmp_path / "b" / "episode.npz") as b:
+        for key in ("states", "commands", "applied", "costs"):
+            np.testing.assert_array_equal(a[key], b[key])
+
+
+def test_config_error_is_recorded_before_any_rollout(tmp_path):
+    with pytest.raises(ConfigError, match="controller.lambda_"):
+        run(compose_cfg("controller.lambda_=-1", *TINY), tmp_path)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["status"] == "config_error" and "controller.lambda_=-1.0" in metrics["error"]
+    assert not (tmp_path / "episode.npz").exists()
+
+
+def test_an_episode_that_raises_keeps_what_it_recorded(tmp_path):
+    def breaks(step, x, u, info, controller):
+        if step == 4:
+            raise RuntimeError("observer broke")
+
+    with pytest.raises(RuntimeError, match="observer broke"):
+        run(compose_cfg(*TINY), tmp_path, observers=[breaks])
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["status"] == "error" and "observer broke" in metrics["error"] and metrics["steps"] == 5
+    with np.load(tmp_path / "episode.npz") as ep:
+        assert ep["states"].shape == (6, 4) and ep["commands"].shape == (5, 1) and ep["diag_ess"].shape == (5,)
+    assert json.loads((tmp_path / "manifest.json").read_text())["status"] == "error"
+
+
+def test_cli_single_run(tmp_path):
+    out = tmp_path / "run"
+    proc = cli("system=acrobot", *TINY, "progress=true", f"hydra.run.dir={out}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert re.fullmatch(
+        r"acrobot: failure, not upright at the end, [\d.]+ ms/step, [\d.e+-]+x real time\n", proc.stdout
+    )
+    assert "acrobot: 100%" in proc.stderr  # the progress bar
+    for name in (".hydra/config.yaml", ".hydra/overrides.yaml", "metrics.json", "episode.npz", "manifest.json"):
+        assert (out / name).is_file(), name
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert METRIC_KEYS <= set(metrics) and metrics["overrides"]["system"] == "acrobot"
+    assert metrics["summary"] == proc.stdout.strip()
+
+
+def test_multirun_joblib_and_report(tmp_path):
+    sweep = tmp_path / "sweep"
+    proc = cli(
+        "-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "controller.lambda_=0.1,1", "sim.seed=0,1",
+        *TINY, f"hydra.sweep.dir={sweep}", cwd=tmp_path, timeout=180,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    seen = set()
+    for job in range(4):
+        metrics = json.loads((sweep / str(job) / "metrics.json").read_text())
+        assert metrics["status"] == "ok" and set(metrics["swept"]) == {"controller.lambda_", "sim.seed"}
+        seen.add(tuple(metrics["swept"].values()))
+        assert (sweep / str(job) / "episode.npz").is_file()
+    assert seen == {("0.1", "0"), ("0.1", "1"), ("1", "0"), ("1", "1")}
+    result = report(sweep)
+    assert result["swept"] == ["controller.lambda_", "sim.seed"]
+    assert [row["status"] for row in result["rows"]] == ["ok"] * 4
+    assert {p.name for p in result["plots"]} == {"report_controller.lambda_.png", "report_sim.seed.png"}
+    assert all(p.stat().st_size > 1000 for p in result["plots"])
+    assert (sweep / "report.csv").read_text().count("\n") == 5
+
+
+def test_multirun_failing_job_keeps_the_others(tmp_path):
+    sweep = tmp_path / "sweep"
+    proc = cli("-m", "controller.lambda_=-1,1", *TINY, f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    assert proc.returncode != 0
+    assert "config error: controller.lambda_=-1.0" in proc.stderr
+    assert json.loads((sweep / "0" / "metrics.json").read_text())["status"] == "config_error"
+    assert json.loads((sweep / "1" / "metrics.json").read_text())["status"] == "ok"
+    proc = subprocess.run(
+        [sys.executable, "-m", "torch_mppi.report", str(sweep)], capture_output=True, text=True, env=env(), timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "2 jobs: 1 finished, 0 succeeded, 1 failed." in proc.stdout
+    assert "- 0: config error: controller.lambda_=-1.0" in proc.stdout
+    assert (sweep / "report.md").is_file() and (sweep / "report_controller.lambda_.png").is_file()
+
+
+def test_multirun_submitit_local(tmp_path):
+    sweep = tmp_path / "sweep"
+    proc = cli(
+        "-m", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5", "hydra.launcher.cpus_per_task=1",
+        "sim.seed=0", "controller.num_samples=8", "sim.duration=0.05", "progress=false", f"hydra.sweep.dir={sweep}",
+        cwd=tmp_path, timeout=180,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((sweep / "0" / "metrics.json").read_text())["status"] == "ok"
+    assert (sweep / ".submitit").is_dir()
+
+
+def test_wheel_ships_every_package_and_conf():
+    """pyproject lists the packages (conf/ is mapped into torch_mppi.conf); none may be forgotten."""
+    tomllib = pytest.importorskip("tomllib")
+    setuptools = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    on_disk = {".".join(p.parent.relative_to(REPO).parts) for p in (REPO / "torch_mppi").rglob("__init__.py")}
+    assert on_disk | {"torch_mppi.conf"} == set(setuptools["packages"])
+    assert setuptools["package-dir"] == {"torch_mppi.conf": "conf"}
+    globs = setuptools["package-data"]["torch_mppi.conf"]
+    for path in CONF_DIR.rglob("*"):
+        if path.is_file():
+            assert any(path.relative_to(CONF_DIR).match(g) for g in globs), path
