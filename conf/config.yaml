@@ -16,3 +16,7 @@ device: cpu      # cpu | cuda
 dtype: float32   # float32 | float64
 threads: null    # torch.set_num_threads; null keeps torch's default
 progress: true   # a tqdm progress bar while the episode runs
+
+hydra:
+  help:
+    app_name: torch_mppi

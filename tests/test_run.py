@@ -79,6 +79,12 @@ def test_config_error_is_recorded_before_any_rollout(tmp_path):
     assert not (tmp_path / "episode.npz").exists()
 
 
+def test_unresolvable_interpolation_is_a_config_error(tmp_path):
+    with pytest.raises(ConfigError, match="controller.dt"):
+        run(compose_cfg("controller.dt=${sim.nope}", *TINY), tmp_path)
+    assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "config_error"
+
+
 def test_an_episode_that_raises_keeps_what_it_recorded(tmp_path):
     def breaks(step, x, u, info, controller):
         if step == 4:

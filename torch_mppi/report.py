@@ -43,7 +43,7 @@ def swept_keys(sweep_dir: Path) -> list[str]:
     if not path.is_file():
         return []
     task = OmegaConf.load(path).hydra.overrides.task
-    parsed = OverridesParser.create().parse_overrides(list(task))
+    parsed = OverridesParser.create().parse_overrides(OmegaConf.to_container(task, resolve=False))
     return [o.get_key_element().lstrip("+~") for o in parsed if o.is_sweep_override()]
 
 
@@ -63,7 +63,7 @@ def load_job(sweep_dir: Path, job: Path) -> dict[str, Any]:
     """One row: the job, its status (``ok`` or ``failed``), its overrides, its metrics and any error."""
     row: dict[str, Any] = {"job": str(job.relative_to(sweep_dir)), "status": "failed", "error": None}
     overrides_file = job / ".hydra" / "overrides.yaml"
-    overrides = list(OmegaConf.load(overrides_file)) if overrides_file.is_file() else []
+    overrides = OmegaConf.to_container(OmegaConf.load(overrides_file)) if overrides_file.is_file() else []
     metrics_file = job / "metrics.json"
     metrics: dict[str, Any] = {}
     if metrics_file.is_file():

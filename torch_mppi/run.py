@@ -19,6 +19,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 from tqdm import tqdm
 
 from torch_mppi import outputs
@@ -91,9 +92,13 @@ def run(
     except ConfigError as err:
         _fail(out, manifest, metrics, "config_error", str(err))
         raise
-    except Exception as err:  # an interpolation that does not resolve, or a build that fails unexpectedly
-        _fail(out, manifest, metrics, "config_error", f"config error: {err}".replace("\n", " "))
+    except OmegaConfBaseException as err:  # e.g. an interpolation that does not resolve
+        _fail(out, manifest, metrics, "config_error", "config error: " + " ".join(str(err).split()))
         raise ConfigError(metrics["error"]) from err
+    except Exception as err:  # a bug, not a bad value: keep the traceback
+        _fail(out, manifest, metrics, "error", f"{type(err).__name__}: {err}")
+        raise
+    manifest["controller_seed"] = cfg.controller.seed
     steps = int(round(built.sim["duration"] / built.sim["dt"]))
     tape = outputs.Tape(built.x0, built.sim["dt"])
     watchers = [tape, *make_observers(cfg, out, built), *observers]
@@ -134,8 +139,9 @@ def main(cfg: DictConfig) -> float | None:
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN
     swept = swept_keys(Path(hc.sweep.dir)) if multirun else []
+    overrides = OmegaConf.to_container(hc.overrides.task, resolve=False)  # "a=${b}" stays as typed
     try:
-        metrics = run(cfg, hc.runtime.output_dir, list(hc.overrides.task), swept)
+        metrics = run(cfg, hc.runtime.output_dir, overrides, swept)
     except ConfigError as err:
         print(err, file=sys.stderr)
         if multirun:
