@@ -209,11 +209,11 @@ def test_cli_refuses_the_catalogue(tmp_path):
             assert not (run_dir / "episode.npz").exists()
 
 
-@pytest.mark.parametrize("override,code", [("controller.horizon=0", 2), ("controller.foo=1", 1)])
-def test_cli_exit_code(tmp_path, override, code):
+def test_cli_exit_code(tmp_path):
+    """The process itself exits with the code (Hydra's refusals exit 1 the same way, through sys.exit)."""
     proc = subprocess.run(
-        [sys.executable, "-m", "torch_mppi.run", override, f"hydra.run.dir={tmp_path / 'run'}"],
+        [sys.executable, "-m", "torch_mppi.run", "controller.horizon=0", f"hydra.run.dir={tmp_path / 'run'}"],
         capture_output=True, text=True, env=env(), cwd=tmp_path, timeout=120,
     )  # fmt: skip
-    assert proc.returncode == code, proc.stderr
-    assert override.split("=")[0] in proc.stderr
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == "config error: controller.horizon=0 is not accepted: it must be an integer >= 1\n"

@@ -101,7 +101,7 @@ def test_an_episode_that_raises_keeps_what_it_recorded(tmp_path):
 
 def test_cli_single_run(tmp_path):
     out = tmp_path / "run"
-    proc = cli("system=acrobot", *TINY, "progress=true", f"hydra.run.dir={out}", cwd=tmp_path)
+    proc = cli("system=acrobot", *TINY[:2], "progress=true", f"hydra.run.dir={out}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert re.fullmatch(
         r"acrobot: failure, not upright at the end, [\d.]+ ms/step, [\d.e+-]+x real time\n", proc.stdout
@@ -111,6 +111,7 @@ def test_cli_single_run(tmp_path):
         assert (out / name).is_file(), name
     metrics = json.loads((out / "metrics.json").read_text())
     assert METRIC_KEYS <= set(metrics) and metrics["overrides"]["system"] == "acrobot"
+    assert metrics["override_dirname"] == "controller.num_samples=16,progress=true,sim.duration=0.1,system=acrobot"
     assert metrics["summary"] == proc.stdout.strip()
 
 

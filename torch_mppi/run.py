@@ -59,6 +59,7 @@ def run(
     overrides: Sequence[str] = (),
     swept: Sequence[str] = (),
     observers: Sequence[Observer] = (),
+    override_dirname: str | None = None,
 ) -> dict[str, Any]:
     """Build, run one episode, and write its outputs into ``output_dir``; returns the metrics.
 
@@ -68,6 +69,7 @@ def run(
         overrides: the command-line overrides of this run (``key=value``), recorded in the metrics.
         swept: the keys among them that a multirun sweeps over.
         observers: more observers of the loop, besides those of :func:`make_observers`.
+        override_dirname: Hydra's ``hydra.job.override_dirname`` (default: the overrides joined by commas).
 
     Raises:
         ConfigError: a value is not accepted (before any rollout; ``metrics.json`` records the error).
@@ -82,7 +84,7 @@ def run(
         "system": cfg.system.name,
         "overrides": given,
         "swept": {k: v for k, v in given.items() if k in set(swept)},
-        "override_dirname": ",".join(overrides),
+        "override_dirname": ",".join(overrides) if override_dirname is None else override_dirname,
     }
     manifest = outputs.manifest(cfg.sim.seed, str(cfg.device), str(cfg.dtype))
     outputs.write_json(out / "manifest.json", manifest)
@@ -141,7 +143,7 @@ def main(cfg: DictConfig) -> float | None:
     swept = swept_keys(Path(hc.sweep.dir)) if multirun else []
     overrides = OmegaConf.to_container(hc.overrides.task, resolve=False)  # "a=${b}" stays as typed
     try:
-        metrics = run(cfg, hc.runtime.output_dir, overrides, swept)
+        metrics = run(cfg, hc.runtime.output_dir, overrides, swept, override_dirname=hc.job.override_dirname)
     except ConfigError as err:
         print(err, file=sys.stderr)
         if multirun:
