@@ -74,6 +74,7 @@ class QuadraticCostConfig:
     state: list[float] | None = None  # None: 10 on positions and angles, 1 on velocities
     control: float = 1e-3
     terminal: list[float] | None = None
+    wrap: bool = True  # False: the plain difference x - goal, no angle wrapping (the seed's MATLAB cost)
 
 
 @dataclass
@@ -83,6 +84,7 @@ class GaussianNoiseConfig:
     name: str = "gaussian"
     std: float | None = 3.0
     sigma: list[list[float]] | None = None
+    factor: list[list[float]] | None = None  # Sigma = L L^T from L (nu x m), may be singular; replaces std
 
 
 @dataclass
@@ -102,6 +104,7 @@ class MPPIConfig:
     information_cost: bool = False
     keep_nominal: bool = True
     keep_zero: bool = True
+    noise_channel: str = "control"  # control | system (noise through the model's B(x), eq. 2.16-2.17)
     u_min: float | None = None  # None: the system's bounds
     u_max: float | None = None
     u_init: float = 0.0
@@ -284,8 +287,11 @@ def build_cost(cfg: DictConfig, model: ControlAffineSystem) -> Cost:
         default = [1.0 if i in model.velocity_index else 10.0 for i in range(nx)]
         state = _weights("cost.state", node.state, nx, f"one per state {states}") or default
         terminal = _weights("cost.terminal", node.terminal, nx, f"one per state {states}")
-        cost = QuadraticState(model, state) + ControlQuadratic(model.nu, 2.0 * node.control, model.dtype, model.device)
-        return cost + QuadraticState(model, terminal, stage="terminal") if terminal is not None else cost
+        wrap = node.get("wrap", True)
+        cost = QuadraticState(model, state, wrap=wrap)
+        if node.control > 0:
+            cost = cost + ControlQuadratic(model.nu, 2.0 * node.control, model.dtype, model.device)
+        return cost + QuadraticState(model, terminal, stage="terminal", wrap=wrap) if terminal is not None else cost
 
 
 def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
@@ -303,6 +309,15 @@ def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
                 )
             sigma = torch.tensor(rows, dtype=model.dtype)
             return GaussianNoise(model.nu, sigma=sigma, dtype=model.dtype, device=model.device)
+        if node.get("factor") is not None:
+            rows = OmegaConf.to_container(node.factor)
+            if len(rows) != model.nu or len({len(row) for row in rows}) != 1:
+                raise _error(
+                    f"noise.factor={rows} is not accepted: a {model.nu} x m matrix (a row per control "
+                    f"{', '.join(model.control_names)}) is accepted"
+                )
+            factor = torch.tensor(rows, dtype=model.dtype)
+            return GaussianNoise(model.nu, factor=factor, dtype=model.dtype, device=model.device)
         return GaussianNoise(model.nu, std=node.std, dtype=model.dtype, device=model.device)
 
 
