@@ -37,7 +37,8 @@ def run_preset(name: str, out: Path, extra: list[str]) -> Path:
            "progress=false", *extra]
     print("$", " ".join(cmd), flush=True)
     done = subprocess.run(cmd, capture_output=True, text=True)
-    print((done.stdout + done.stderr).strip().splitlines()[-1] if (done.stdout + done.stderr).strip() else "", flush=True)
+    said = (done.stdout + done.stderr).strip().splitlines()
+    print(said[-1] if said else "", flush=True)
     return folder
 
 
@@ -112,7 +113,8 @@ def main() -> None:
         cfg = OmegaConf.load(out / "runs" / name / "config.yaml")
         plant = (f"noise {cfg.sim.control_noise_std:g}, masses +{100 * cfg.sim.mismatch.relative:g}%"
                  if cfg.sim.control_noise_std or cfg.sim.mismatch.relative else "nominal")
-        h = float(built.model.to(dtype=torch.float64).tip_height(torch.as_tensor(ep["states"], dtype=torch.float64)).max())
+        states = torch.as_tensor(ep["states"], dtype=torch.float64)
+        h = float(built.model.to(dtype=torch.float64).tip_height(states).max())
         lines.append(
             f"| `{name}` | {m.get('system')} | {plant} | {'yes' if m.get('success') else 'no'} | "
             f"{fmt(m.get('swingup_time'), 2, ' s')} | {h:.2f} of {built.model.max_tip_height:.0f} m | "

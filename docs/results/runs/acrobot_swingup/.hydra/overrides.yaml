@@ -1,0 +1,3 @@
+- experiment=acrobot_swingup
+- progress=false
+- threads=1

@@ -1,0 +1,3 @@
+- experiment=cartpole_swingup
+- progress=false
+- threads=1

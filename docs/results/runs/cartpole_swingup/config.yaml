@@ -1,0 +1,61 @@
+system:
+  name: cartpole
+  u_max: 50.0
+  u_min: null
+  m1: 1.0
+  m2: 1.0
+  l: 1.0
+  g: 9.81
+cost:
+  name: swingup
+  energy: 1.0
+  tip: 0.2
+  control: 0.001
+  lqr_q: null
+  lqr_r: 1.0
+  cap: 100.0
+  state:
+  - 1.0
+  - 0.0
+  - 0.0
+  - 0.0
+noise:
+  name: gaussian
+  std: 20.0
+  sigma: null
+  factor: null
+controller:
+  name: mppi
+  num_samples: 1024
+  horizon: 10
+  dt: 0.05
+  control_dt: 0.01
+  substeps: 1
+  interpolation: hold
+  integrator: rk4
+  lambda_: 0.1
+  temperature: relative
+  information_cost: false
+  keep_nominal: true
+  keep_zero: true
+  noise_channel: control
+  u_min: null
+  u_max: null
+  u_init: 0.0
+  seed: 0
+sim:
+  duration: 5.0
+  dt: 0.01
+  control_noise_std: 1.0
+  process_noise_std: 0.0
+  substeps: 1
+  seed: 0
+  initial_state: null
+  mismatch:
+    relative: 0.1
+    mode: fixed
+    names: null
+device: cpu
+dtype: float32
+threads: 1
+progress: false
