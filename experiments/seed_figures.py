@@ -131,7 +131,7 @@ def wiener_law(path: Path, nu: float = 1.0, dt: float = 0.01, steps: int = 200, 
     axes[1].set_xlabel("time t [s]")
     axes[1].set_ylabel("moment [-]")
     axes[1].legend(fontsize=8)
-    for i, c in zip((20, 100, 200), ("tab:blue", "tab:orange", "tab:green")):
+    for i, c in zip((steps // 10, steps // 2, steps), ("tab:blue", "tab:orange", "tab:green")):
         grid = np.linspace(-4, 4, 300) * np.sqrt(nu * t[i])
         axes[2].hist(x[:, i], bins=80, density=True, alpha=0.3, color=c)
         axes[2].plot(grid, process.density(torch.as_tensor(grid), float(t[i])).numpy(), color=c,

@@ -27,5 +27,5 @@ def test_every_figure_is_written_with_a_caption(tmp_path):
             assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     gen = torch.Generator().manual_seed(0)
     caption = figs.perturbation_pdf(torch.randn(2000, generator=gen).numpy(), 1.0, tmp_path / "pdf.png", "N m")
-    assert "std 1.0" in caption or "std 0.9" in caption
+    assert "against the nominal 1 N m" in caption
     assert "variance grows as nu t" in figs.wiener_law(tmp_path / "w.png", paths=2000, steps=50)
