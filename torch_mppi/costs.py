@@ -179,6 +179,43 @@ class TipDistance(StateCost):
         return ((self.system.tip(x) - self.target) ** 2).sum(-1)
 
 
+class ReachCost(StateCost):
+    """``|p(q) - target|^2``: squared distance of the end effector to a target, by batched forward kinematics.
+
+    ``target`` is a world point ``(x, y, z)`` (z up) or, for a planar arm, a plane point ``(x, y)``
+    (the world point ``(x, 0, y)``). The states of every sample at a rollout step go through
+    pytorch-kinematics as one batch.
+    """
+
+    def __init__(self, arm, target: Sequence[float] | Tensor, stage: str = "both") -> None:
+        super().__init__(stage)
+        self.arm = arm
+        t = torch.as_tensor(target, dtype=arm.dtype, device=arm.device)
+        if t.shape == (2,):
+            t = torch.stack((t[0], t.new_zeros(()), t[1]))
+        if t.shape != (3,):
+            raise ValueError(f"target has shape {tuple(t.shape)}: (3,) world or (2,) plane coordinates are accepted")
+        self.target = t
+
+    def value(self, x: Tensor) -> Tensor:
+        return ((self.arm.end_effector(x) - self.target) ** 2).sum(-1)
+
+    def __repr__(self) -> str:
+        return f"ReachCost(target={self.target.tolist()}, stage={self.stage!r})"
+
+
+class JointLimitCost(StateCost):
+    """``sum_i relu(q_i - q_max_i)^2 + relu(q_min_i - q_i)^2``: squared violation of the URDF's joint limits."""
+
+    def __init__(self, arm, stage: str = "running") -> None:
+        super().__init__(stage)
+        self.arm = arm
+
+    def value(self, x: Tensor) -> Tensor:
+        over = torch.relu(x - self.arm.q_max) + torch.relu(self.arm.q_min - x)
+        return (over**2).sum(-1)
+
+
 def swingup_cost(
     system: ControlAffineSystem,
     energy: float = 1.0,
@@ -214,3 +251,20 @@ def swingup_cost(
         cost = cost + QuadraticState(system, state)
     return cost
 
+
+
+def reach_cost(arm, target: Sequence[float] | Tensor, terminal: float = 10.0, control: float = 1e-2,
+               limits: float = 100.0) -> Cost:
+    """The reaching cost of a kinematic arm::
+
+        q(x, u) = |p(x) - target|^2 + control * |u|^2 + limits * (joint-limit violation)^2
+        phi(x)  = terminal * |p(x) - target|^2
+
+    with ``p`` the end effector by batched forward kinematics (:class:`ReachCost`).
+    """
+    return (
+        ReachCost(arm, target, stage="running")
+        + terminal * ReachCost(arm, target, stage="terminal")
+        + ControlQuadratic(arm.nu, 2.0 * control, dtype=arm.dtype, device=arm.device)
+        + limits * JointLimitCost(arm)
+    )

@@ -65,6 +65,8 @@ class MPPI(SamplingController):
         self.lambda_ = _checks.positive("lambda_", lambda_)
         self.temperature = _checks.one_of("temperature", temperature, ("absolute", "relative"))
         self.information_cost = information_cost
+        self.last_weights: Tensor | None = None  # (..., K) of the last command, for recording
+        self.last_updated_plan: Tensor | None = None  # (..., N, nu) the last update, before clamping and shift
         super().__init__(*args, **kwargs)
 
     def perturb(self, plan: Tensor) -> Tensor:
@@ -97,6 +99,7 @@ class MPPI(SamplingController):
         any_finite = finite.any(-1)
         step = torch.einsum("...k,...knu->...nu", weights, samples.eps)
         new_plan = plan + step  # all weights 0 where nothing is finite: the plan is kept
+        self.last_weights, self.last_updated_plan = weights, new_plan
         state_finite = torch.isfinite(samples.cost)
         masked = torch.where(state_finite, samples.cost, torch.zeros_like(samples.cost))
         info = {
