@@ -1,0 +1,191 @@
+import math
+import warnings
+from collections import defaultdict
+
+import numpy as np
+import pytest
+import rerun as rr
+import torch
+from rerun.chunk import RrdReader
+
+from torch_mppi import MPPI, GaussianNoise, simulate, swingup_cost
+from torch_mppi.costs import reach_cost
+from torch_mppi.recording import Recorder, weight_colors
+from torch_mppi.systems import Acrobot, CartPole, PlanarArm
+
+SERIES = ["series/cost/running", "series/sampler/clamped", "series/sampler/ess", "series/sampler/free_energy",
+          "series/timing/compute_ms"]
+
+
+@pytest.fixture(autouse=True)
+def _strict(_seeded):
+    torch.set_num_threads(1)
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(False)
+
+
+def read(path):
+    """Temporal rows of a recording: entity -> {"step": [...], "time": [...], column name -> [...]}; static set."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a file still being written has no footer yet
+        reader = RrdReader(path)
+        chunks = reader.stream().to_chunks()
+        blueprint = [c.to_record_batch() for c in reader.stream(store=reader.blueprints()[0]).to_chunks()]
+    rows = defaultdict(lambda: defaultdict(list))
+    static = set()
+    for chunk in chunks:
+        if chunk.is_static:
+            static.add(chunk.entity_path)
+            continue
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if not name.startswith("rerun.controls"):
+                rows[chunk.entity_path][name] += batch.column(name).to_pylist()
+    views = {}
+    for batch in blueprint:
+        if "ViewBlueprint:class_identifier" in batch.schema.names:
+            origin = batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]
+            views[origin] = batch.column("ViewBlueprint:class_identifier").to_pylist()[0][0]
+    return rows, static, views
+
+
+def controller(model, cost, std, samples=64):
+    return MPPI(model, cost, GaussianNoise(model.nu, std=std), num_samples=samples, horizon=10, dt=0.05,
+                control_dt=0.01, lambda_=0.1, information_cost=False, keep_states=True, seed=0)
+
+
+def flat(values):
+    return np.asarray([v for row in values for v in np.ravel(np.asarray(row, dtype=object).tolist())], dtype=float)
+
+
+def assert_one_row_per_step(rows, entities, steps, dt):
+    for entity in entities:
+        assert rows[entity]["step"] == list(range(steps)), entity
+        times = [t.total_seconds() for t in rows[entity]["time"]]
+        np.testing.assert_allclose(times, np.arange(steps) * dt, atol=1e-9, err_msg=entity)
+        for name, values in rows[entity].items():
+            if name not in ("step", "time") and not name.endswith("colors"):
+                assert np.isfinite(flat(values) if "strips" not in name else np.concatenate(
+                    [np.asarray(s, dtype=float).reshape(-1) for row in values for s in row])).all(), (entity, name)
+
+
+def test_acrobot_recording_has_every_entity_one_row_per_step_and_the_blueprint(tmp_path):
+    model = Acrobot(u_max=20.0)
+    path = tmp_path / "run" / "recording.rrd"
+    with Recorder(model, path, best=8, random=4, send_every=7) as rec:
+        episode = simulate(controller(model, swingup_cost(model), 3.0), model, model.hanging(), 0.25,
+                           observers=[rec])
+    steps = 25
+    rows, static, views = read(path)
+    links = ["/world/robot/base", "/world/robot/link1", "/world/robot/link2", "/world/robot/tip"]
+    state = [f"/series/state/{n}" for n in model.state_names]
+    expected = {*links, "/world/tip_trail", "/world/rollouts", "/world/plan", *state, "/series/control/tau_elbow",
+                *(f"/{s}" for s in SERIES)}
+    assert set(rows) == expected
+    assert_one_row_per_step(rows, expected, steps, 0.01)
+    # the rollouts: best + random strips per step, every second of the 11 states and the last
+    strips = rows["/world/rollouts"]["LineStrips3D:strips"]
+    assert {len(r) for r in strips} == {12} and {len(s) for r in strips for s in r} == {6}
+    assert len(rows["/world/rollouts"]["LineStrips3D:colors"][0]) == 12
+    assert len(rows["/world/tip_trail"]["LineStrips3D:strips"][-1][0]) == steps
+    # the state series are the episode's states x_k, the control its commands
+    np.testing.assert_allclose(rows["/series/state/q1"]["Scalars:scalars"], episode.states[:steps, 0:1].numpy(),
+                               atol=1e-6)
+    np.testing.assert_allclose(rows["/series/control/tau_elbow"]["Scalars:scalars"], episode.commands.numpy(),
+                               atol=1e-5)
+    np.testing.assert_allclose(np.ravel(rows["/series/cost/running"]["Scalars:scalars"]), episode.costs.numpy(),
+                               rtol=1e-5)
+    # static geometry from the URDF, and the blueprint: the 3D view beside the time series
+    assert "/world/robot/link1/visual_1" in static and "/world" in static
+    assert views["world"] == "3D"
+    assert {views[o] for o in ("series/state", "series/control", "series/cost", "series/sampler/ess")} == {
+        "TimeSeries"}
+
+
+def test_cartpole_links_are_posed_by_forward_kinematics(tmp_path):
+    model = CartPole(u_max=50.0, l=0.8)
+    path = tmp_path / "recording.rrd"
+    with Recorder(model, path, plan="rollout") as rec:
+        episode = simulate(controller(model, swingup_cost(model), 20.0), model, model.hanging(), 0.12,
+                           observers=[rec])
+    rows, _, _ = read(path)
+    x = episode.states[:-1]
+    tip = np.asarray(rows["/world/robot/tip"]["Transform3D:translation"]).reshape(-1, 3)
+    expected = model.tip(x).numpy()
+    np.testing.assert_allclose(tip[:, 0], expected[:, 0], atol=1e-5)
+    np.testing.assert_allclose(tip[:, 2], expected[:, 1], atol=1e-5)
+    cart = np.asarray(rows["/world/robot/cart"]["Transform3D:translation"]).reshape(-1, 3)
+    np.testing.assert_allclose(cart[:, 0], x[:, 0].numpy(), atol=1e-5)
+    # the plan, rolled out through the model, starts at the tip of x_k
+    plan = rows["/world/plan"]["LineStrips3D:strips"]
+    np.testing.assert_allclose(np.asarray([r[0][0] for r in plan]), tip, atol=1e-5)
+    assert_one_row_per_step(rows, ["/world/plan", "/world/robot/pole", "/series/state/theta"], 12, 0.01)
+
+
+def test_interrupted_run_leaves_a_readable_recording_up_to_its_last_step(tmp_path):
+    model = Acrobot(u_max=20.0)
+    path = tmp_path / "recording.rrd"
+
+    def interrupt(step, *_):
+        if step == 12:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt), Recorder(model, path, best=4, random=2, send_every=5) as rec:
+        simulate(controller(model, swingup_cost(model), 3.0), model, model.hanging(), 1.0, observers=[rec, interrupt])
+    rows, _, _ = read(path)
+    assert_one_row_per_step(rows, ["/world/rollouts", "/series/sampler/ess", "/world/robot/link2"], 13, 0.01)
+
+
+def test_a_file_being_written_is_readable_after_each_send(tmp_path):
+    model = Acrobot(u_max=20.0)
+    path = tmp_path / "recording.rrd"
+    rec = Recorder(model, path, best=4, random=2, send_every=4)
+    ctrl = controller(model, swingup_cost(model), 3.0)
+    simulate(ctrl, model, model.hanging(), 0.08, observers=[rec])
+    rec.flush()  # not closed: the file has no footer yet
+    rows, _, _ = read(path)
+    assert rows["/series/sampler/ess"]["step"] == list(range(8))
+    rec.close()
+    rec.close()
+
+
+def test_batched_episodes_record_episode_zero(tmp_path):
+    model = Acrobot(u_max=20.0)
+    path = tmp_path / "recording.rrd"
+    x0 = torch.stack((model.hanging(), torch.tensor([0.5, 0.0, -0.3, 0.0])))
+    with Recorder(model, path, best=4, random=2) as rec:
+        episode = simulate(controller(model, swingup_cost(model), 3.0), model, x0, 0.05, observers=[rec])
+    rows, _, _ = read(path)
+    np.testing.assert_allclose(np.ravel(rows["/series/state/q2"]["Scalars:scalars"]), episode.states[0, :-1, 2],
+                               atol=1e-6)
+    assert {len(r) for r in rows["/world/rollouts"]["LineStrips3D:strips"]} == {6}
+
+
+def test_planar_arm_recording_shows_the_arm_the_target_and_end_effector_paths(tmp_path):
+    arm = PlanarArm()
+    path = tmp_path / "recording.rrd"
+    ctrl = MPPI(arm, reach_cost(arm, [0.3, 0.8]), GaussianNoise(3, std=1.0), num_samples=64, horizon=10, dt=0.05,
+                lambda_=0.1, information_cost=False, keep_states=True)
+    with Recorder(arm, path, target=[0.3, 0.8]) as rec:
+        simulate(ctrl, arm, arm.hanging(), 0.5, observers=[rec])
+    rows, static, _ = read(path)
+    assert "/world/target" in static and "/world/robot/link3/visual_3" in static
+    assert_one_row_per_step(rows, ["/world/robot/link3", "/world/rollouts", "/series/state/joint3"], 10, 0.05)
+
+
+def test_recorder_needs_kept_states_and_checks_its_arguments(tmp_path):
+    model = Acrobot()
+    ctrl = MPPI(model, swingup_cost(model), GaussianNoise(1, std=3.0), num_samples=8, horizon=4)
+    with Recorder(model, tmp_path / "r.rrd") as rec, pytest.raises(ValueError, match="keep_states=True"):
+        simulate(ctrl, model, model.hanging(), 0.05, observers=[rec])
+    with pytest.raises(ValueError, match="plan"):
+        Recorder(model, tmp_path / "r.rrd", plan="best")
+    with pytest.raises(ValueError, match="required"):
+        Recorder(model, tmp_path / "r.rrd", max_points=1)
+
+
+def test_weight_colors_run_from_dark_blue_to_yellow():
+    c = weight_colors(np.array([0.0, 0.5, 1.0, math.nan]))
+    assert c.dtype == np.uint8 and c.shape == (4, 3)
+    assert tuple(c[0]) == (68, 1, 84) and tuple(c[2]) == (253, 231, 37) and tuple(c[3]) == (68, 1, 84)

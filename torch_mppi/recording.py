@@ -1,0 +1,315 @@
+"""Rerun recordings of closed-loop runs: the only module that imports rerun.
+
+A :class:`Recorder` is an observer of :func:`torch_mppi.sim.simulate`. It streams the run to an ``.rrd`` file
+as it goes, every ``send_every`` control steps (closing it on an exception writes the rest, so an interrupted
+run leaves a readable recording up to its last step), on two timelines: ``step`` (sequence, the control
+step k) and ``time`` (duration, the simulated time k dt). The row of step k shows what happened in that
+step: the state x_k the controller saw (the sampled rollouts start there), the command u_k, the running cost
+``q(x_{k+1}, u_k)`` and the sampler's diagnostics.
+
+Entities (world: the plane point ``(x, y)`` drawn at ``(x, 0, y)``, z up, as in ``shared/conventions.md``):
+
+- ``world/robot/<link>``: the links' poses from forward kinematics of the system's URDF, with the URDF's
+  box / cylinder / sphere visuals logged once under ``world/robot/<link>/visual_<i>``;
+- ``world/tip_trail``: the tip's path over the last ``trail_steps`` steps;
+- ``world/rollouts``: tip paths of the sampled rollouts, the ``best`` highest-weight ones and ``random``
+  others, coloured by weight relative to the step's highest (viridis: dark blue low, yellow high),
+  subsampled in time to at most ``max_points`` points each;
+- ``world/plan``: the tip path of the updated (nominal) plan, in white (see ``plan`` of :class:`Recorder`);
+- ``world/target``: a target point, if given;
+- ``series/state/<name>``, ``series/control/<name>``, ``series/cost/running``, ``series/sampler/ess``,
+  ``series/sampler/free_energy``, ``series/sampler/clamped``, ``series/timing/compute_ms``.
+
+A default blueprint (the 3D view beside the time series) is stored in the file. With a leading batch of
+episodes, episode 0 is recorded (the first index of every batch dimension).
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import uuid
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+import torch
+from torch import Tensor
+
+from torch_mppi.costs import Cost
+from torch_mppi.kinematics import Kinematics
+from torch_mppi.rollout import rollout
+
+APPLICATION_ID = "torch_mppi"
+# viridis at five stops: weight 0 (dark blue) to the highest weight of the step (yellow)
+_VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=np.float64)
+_SAMPLER_SERIES = ("ess", "free_energy", "clamped")
+
+
+def weight_colors(s: np.ndarray) -> np.ndarray:
+    """RGB colours (uint8) for relative weights ``s`` in [0, 1] (``w / max w``): viridis, dark blue to yellow."""
+    s = np.clip(np.nan_to_num(s), 0.0, 1.0)
+    stops = np.linspace(0.0, 1.0, len(_VIRIDIS))
+    rgb = np.stack([np.interp(s, stops, _VIRIDIS[:, c]) for c in range(3)], axis=-1)
+    return rgb.round().astype(np.uint8)
+
+
+def default_blueprint() -> rrb.Blueprint:
+    """The 3D view of the system beside the time series (state, control, cost, sampler, timing)."""
+    sampler = rrb.Tabs(
+        rrb.TimeSeriesView(origin="series/sampler/ess", name="effective sample size"),
+        rrb.TimeSeriesView(origin="series/sampler/free_energy", name="free energy"),
+        rrb.TimeSeriesView(origin="series/sampler/clamped", name="clamped share"),
+        rrb.TimeSeriesView(origin="series/timing", name="compute time (ms)"),
+    )
+    series = rrb.Vertical(
+        rrb.TimeSeriesView(origin="series/state", name="state"),
+        rrb.TimeSeriesView(origin="series/control", name="control"),
+        rrb.TimeSeriesView(origin="series/cost", name="running cost"),
+        sampler,
+    )
+    view3d = rrb.Spatial3DView(origin="world", name="system and sampled tip paths")
+    return rrb.Blueprint(rrb.Horizontal(view3d, series, column_shares=[3, 2]), collapse_panels=True)
+
+
+def _first(t: Tensor, trailing: int) -> Tensor:
+    """Episode 0 of a tensor with batch dimensions before its last ``trailing`` dimensions."""
+    return t.reshape((-1, *t.shape[t.ndim - trailing:]))[0] if t.ndim > trailing else t
+
+
+def _scalar(value: Tensor | float) -> float:
+    return float(torch.as_tensor(value).reshape(-1)[0])
+
+
+class Recorder:
+    """Streams a closed-loop run to ``path`` (an ``.rrd`` file) as an observer of ``simulate``.
+
+    Args:
+        system: what is drawn (its URDF, through :meth:`Kinematics.of`), usually the controller's model.
+        path: the ``.rrd`` file, created (with its folder) and written as the run goes.
+        dt: the control period in seconds, for the ``time`` timeline (default: the controller's ``control_dt``).
+        best, random: how many highest-weight rollouts and how many other random ones are drawn per step.
+        max_points: at most this many points per drawn tip path: every ``stride``-th state of the rollout
+            and its last (a 10-knot horizon of 11 states is drawn with 6).
+        trail_steps: how many past steps the tip trail shows.
+        target: a point to mark, ``(x, y)`` in the plane or ``(x, y, z)`` in the world.
+        plan: how the updated plan's path is drawn: ``"mean"``, the weighted mean of the sampled state
+            trajectories ``sum_k w_k x_k(t)`` (free; the rollout of the updated plan to first order in the
+            perturbations), or ``"rollout"``, the updated plan rolled out through the model from x_k (exact;
+            one more model rollout per step, about 40% of an acrobot step on this machine).
+        send_every: steps buffered before they are sent to the file as columns (one call per entity);
+            :meth:`flush` and :meth:`close` send the rest.
+        recording_id: the Rerun recording id (default: a fresh uuid).
+        seed: of the random subset of rollouts.
+
+    The controller must keep its sampled states (``keep_states=True``). Use it as a context manager, or call
+    :meth:`close` (also on an exception), so that the last buffered steps reach the file; a process killed
+    outright loses at most the last ``send_every`` steps.
+    """
+
+    def __init__(
+        self,
+        system,
+        path: str | Path,
+        dt: float | None = None,
+        best: int = 32,
+        random: int = 8,
+        max_points: int = 8,
+        trail_steps: int = 300,
+        target: Sequence[float] | None = None,
+        plan: str = "mean",
+        send_every: int = 10,
+        recording_id: str | None = None,
+        seed: int = 0,
+    ) -> None:
+        if plan not in ("mean", "rollout"):
+            raise ValueError(f"plan={plan!r} is not accepted: it must be 'mean' or 'rollout'")
+        if send_every < 1:
+            raise ValueError(f"send_every={send_every} is not accepted: it must be >= 1")
+        if best < 0 or random < 0 or max_points < 2 or trail_steps < 1:
+            raise ValueError(
+                f"best={best}, random={random}, max_points={max_points}, trail_steps={trail_steps}: "
+                "best >= 0, random >= 0, max_points >= 2 and trail_steps >= 1 are required"
+            )
+        self.system, self.dt = system, dt
+        self.best, self.random, self.max_points = best, random, max_points
+        self.plan, self.send_every = plan, send_every
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.kinematics = Kinematics.of(system)  # the system's dtype (float32 is plenty for drawing)
+        visuals = self.kinematics.visuals()
+        self.drawn_links = list(dict.fromkeys(v.link for v in visuals))
+        self.generator = torch.Generator().manual_seed(seed)
+        self.trail: collections.deque[np.ndarray] = collections.deque(maxlen=trail_steps)
+        self.steps, self.closed = 0, False
+        self._x: Tensor | None = None
+        self._buffer: list[dict] = []
+        self._cost: Cost = Cost()
+        self.stream = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or str(uuid.uuid4()))
+        self.stream.set_log_time_enabled(False)  # only the step and time timelines
+        state_names = tuple(getattr(system, "state_names", ()))
+        control_names = tuple(getattr(system, "control_names", ()))
+        self.state_names = state_names or tuple(f"x{i}" for i in range(system.nx))
+        self.control_names = control_names or tuple(f"u{i}" for i in range(system.nu))
+        self.stream.save(self.path, default_blueprint=default_blueprint())
+        self._log_static(visuals, target)
+
+    # -- static content ---------------------------------------------------------------------------
+    def _log_static(self, visuals, target) -> None:
+        log = self.stream.log
+        log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for i, v in enumerate(visuals):
+            entity = f"world/robot/{v.link}/visual_{i}"
+            color = (np.array(v.rgba) * 255).round().astype(np.uint8)
+            if v.kind == "box":
+                shape = rr.Boxes3D(half_sizes=[np.array(v.size) / 2], colors=[color], fill_mode="solid")
+            elif v.kind == "cylinder":
+                shape = rr.Cylinders3D(lengths=[v.size[1]], radii=[v.size[0]], colors=[color], fill_mode="solid")
+            else:
+                shape = rr.Ellipsoids3D(half_sizes=[[v.size[0]] * 3], colors=[color], fill_mode="solid")
+            offset = np.asarray(v.offset, dtype=np.float32)
+            log(entity, rr.Transform3D(translation=offset[:3, 3], mat3x3=offset[:3, :3]), static=True)
+            log(entity, shape, static=True)
+        if target is not None:
+            t = np.asarray(target, dtype=np.float32).reshape(-1)
+            t = np.array([t[0], 0.0, t[1]], dtype=np.float32) if t.shape == (2,) else t
+            log("world/target", rr.Points3D([t], radii=[0.04], colors=[[230, 40, 40]]), static=True)
+        log("world/rollouts", rr.LineStrips3D.from_fields(radii=[0.004]), static=True)
+        log("world/plan", rr.LineStrips3D.from_fields(radii=[0.012], colors=[[255, 255, 255]]), static=True)
+        log("world/tip_trail", rr.LineStrips3D.from_fields(radii=[0.006], colors=[[230, 120, 40]]), static=True)
+        for group, names in (("state", self.state_names), ("control", self.control_names)):
+            for name in names:
+                log(f"series/{group}/{name}", rr.SeriesLines(names=[name]), static=True)
+        log("series/cost/running", rr.SeriesLines(names=["running cost"]), static=True)
+        for name in _SAMPLER_SERIES:
+            log(f"series/sampler/{name}", rr.SeriesLines(names=[name.replace("_", " ")]), static=True)
+        log("series/timing/compute_ms", rr.SeriesLines(names=["compute time (ms)"]), static=True)
+
+    # -- one step ---------------------------------------------------------------------------------
+    def __call__(self, step: int, x_next: Tensor, u: Tensor, diagnostics, controller) -> None:
+        """Record control step ``step`` (the observer signature of ``simulate``).
+
+        Only the selection happens here (the samples to draw, the plan); forward kinematics, the running
+        cost and the conversion to Rerun's columns run once per ``send_every`` steps, batched.
+        """
+        samples = controller.last_samples
+        if samples is None or samples.states is None:
+            raise ValueError("the recorder draws the sampled rollouts: build the controller with keep_states=True")
+        x_k = _first(samples.states[..., 0, 0, :] if self._x is None else self._x, 1)
+        states = _first(samples.states, 3)  # (K, T + 1, nx)
+        weights = getattr(controller, "last_weights", None)
+        w = _first(weights, 1) if weights is not None else torch.softmax(-_first(samples.cost, 1), -1)
+        chosen = self._choose(w)
+        horizon = states.shape[-2]
+        stride = max(1, math.ceil((horizon - 1) / (self.max_points - 1)))
+        times = torch.cat((torch.arange(0, horizon - 1, stride), torch.tensor([horizon - 1])))  # every stride-th, last
+        if self.plan == "rollout":
+            plan = self._plan_rollout(controller, samples)
+        else:
+            plan = torch.einsum("k,ktx->tx", w.to(states.dtype), states)  # sum_k w_k x_k(t)
+        dt = controller.control_dt if self.dt is None else self.dt
+        self._buffer.append({
+            "step": step,
+            "time": step * dt,
+            "x": x_k.detach(),
+            "paths": states[chosen][:, times].detach(),  # (S, P, nx)
+            "weights": w[chosen].detach(),
+            "plan": plan[times].detach(),
+            "x_next": _first(x_next, 1).detach(),
+            "u": _first(u, 1).detach(),
+            "sampler": [getattr(diagnostics, name) for name in _SAMPLER_SERIES],
+            "compute_ms": 1e3 * float(diagnostics.wall_time),
+        })
+        self._cost = controller.cost
+        self._x = x_next.detach()
+        self.steps += 1
+        if len(self._buffer) >= self.send_every:
+            self._send()
+
+    def _choose(self, w: Tensor) -> Tensor:
+        """Indices of the ``best`` highest-weight samples and ``random`` others, ``(S,)``."""
+        k = w.shape[-1]
+        best = torch.topk(w, min(self.best, k)).indices
+        rest = torch.ones(k, dtype=torch.bool)
+        rest[best] = False
+        others = rest.nonzero().squeeze(-1)
+        pick = torch.randperm(others.numel(), generator=self.generator)[: self.random]
+        return torch.cat((best, others[pick]))
+
+    def _plan_rollout(self, controller, samples) -> Tensor:
+        """States ``(T + 1, nx)`` of episode 0 along the updated plan, rolled out through the model from x_k."""
+        x_all = samples.states[..., 0, 0, :]  # x_k of every episode
+        plan = getattr(controller, "last_updated_plan", None)
+        plan = controller.plan if plan is None else torch.clamp(plan, controller.u_min, controller.u_max)
+        controls = controller.knots_to_controls(plan.unsqueeze(-3))  # (..., 1, N * substeps, nu)
+        with torch.no_grad():
+            result = rollout(controller.model, controller.integrator, x_all, controls, Cost(), controller.step_dt, True)
+        return _first(result.states, 3)[0]
+
+    def _send(self) -> None:
+        """Draw the buffered steps (one FK batch) and send them as columns, one call per entity."""
+        buf, self._buffer = self._buffer, []
+        if not buf:
+            return
+        n, nx = len(buf), buf[0]["x"].shape[-1]
+        stack = lambda key: torch.stack([b[key] for b in buf])  # noqa: E731
+        x, paths, plans, x_next, u = stack("x"), stack("paths"), stack("plan"), stack("x_next"), stack("u")
+        s, p = paths.shape[1], paths.shape[2]
+        batch = torch.cat((x, paths.reshape(-1, nx).to(x.dtype), plans.reshape(-1, nx).to(x.dtype)))
+        links = [*self.drawn_links, self.kinematics.end_link]
+        with torch.no_grad():
+            T = self.kinematics.transforms(self.kinematics.joints(batch), links)
+            running = self._cost.running(x_next, u).reshape(n)
+        T = T.numpy().astype(np.float32)
+        tips = T[:, -1, :3, 3]
+        trails = []
+        for tip in tips[:n]:
+            self.trail.append(tip)
+            trails.append(np.stack(self.trail))
+        rollout_tips = tips[n : n + n * s * p].reshape(n * s, p, 3)
+        w = stack("weights").double()
+        colors = weight_colors((w / w.amax(-1, keepdim=True).clamp(min=1e-300)).reshape(-1).numpy())
+        columns = {
+            "world/tip_trail": rr.LineStrips3D.columns(strips=trails),
+            "world/rollouts": rr.LineStrips3D.columns(strips=rollout_tips, colors=colors).partition([s] * n),
+            "world/plan": rr.LineStrips3D.columns(strips=tips[n + n * s * p :].reshape(n, p, 3)),
+        }
+        for i, link in enumerate(self.drawn_links):
+            M = T[:n, i]
+            columns[f"world/robot/{link}"] = rr.Transform3D.columns(translation=M[:, :3, 3], mat3x3=M[:, :3, :3])
+        scalars = {f"series/state/{name}": x[:, i] for i, name in enumerate(self.state_names)}
+        scalars |= {f"series/control/{name}": u[:, i] for i, name in enumerate(self.control_names)}
+        scalars["series/cost/running"] = running
+        sampler = torch.tensor([[_scalar(v) for v in b["sampler"]] for b in buf], dtype=torch.float64)
+        scalars |= {f"series/sampler/{name}": sampler[:, i] for i, name in enumerate(_SAMPLER_SERIES)}
+        scalars["series/timing/compute_ms"] = torch.tensor([b["compute_ms"] for b in buf])
+        for entity, values in scalars.items():
+            columns[entity] = rr.Scalars.columns(scalars=values.detach().double().numpy())
+        index = [
+            rr.TimeColumn("step", sequence=[b["step"] for b in buf]),
+            rr.TimeColumn("time", duration=[b["time"] for b in buf]),
+        ]
+        for entity, column in columns.items():
+            self.stream.send_columns(entity, indexes=index, columns=column)
+
+    # -- the end ----------------------------------------------------------------------------------
+    def flush(self) -> None:
+        """Send the buffered steps and write everything recorded so far to the file."""
+        self._send()
+        self.stream.flush()
+
+    def close(self) -> None:
+        """Flush and close the stream (the file stays readable); later calls do nothing."""
+        if self.closed:
+            return
+        self.flush()
+        self.stream.disconnect()
+        self.closed = True
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
