@@ -2,8 +2,11 @@
 
 Runs the same closed loop twice, alternating, ``--repeats`` times each: without recording (``keep_states=False``,
 no recorder) and with it (``keep_states=True`` and a :class:`torch_mppi.recording.Recorder` streaming to
-``--out``/recording.rrd). Reports the wall time of both, the time spent inside the recorder's calls, and the
-size of the file. The default is the default 10 s acrobot run (1000 steps, K = 1024, a 10-knot horizon).
+``--out``/recording.rrd). Reports the wall time of both, the time spent inside the recorder's calls, the CPU
+time of the process and of its threads besides the main one (rerun encodes and writes in its own threads),
+and the size of the file. On a shared machine wall times move with the load: the CPU times and the time
+inside the recorder are the steadier measures. The default is the default 10 s acrobot run (1000 steps,
+K = 1024, a 10-knot horizon).
 
     python experiments/recording_overhead.py                       # acrobot, 10 s, K = 1024
     python experiments/recording_overhead.py --duration 2 --repeats 3
@@ -49,7 +52,7 @@ def one_run(args, record: bool, out: Path) -> dict:
             inside[0] += time.perf_counter() - t
 
         observers = [timed]
-    start = time.perf_counter()
+    start, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
     episode = simulate(ctrl, plant, model.hanging(), args.duration, control_noise_std=1.0, seed=args.seed,
                        observers=observers)
     if recorder is not None:
@@ -57,7 +60,9 @@ def one_run(args, record: bool, out: Path) -> dict:
         recorder.close()
         inside[0] += time.perf_counter() - t
     wall = time.perf_counter() - start
-    result = {"wall_s": wall, "steps": episode.commands.shape[-2], "compute_s": float(episode.compute_time.sum())}
+    cpu, main_cpu = time.process_time() - cpu0, time.thread_time() - main0
+    result = {"wall_s": wall, "steps": episode.commands.shape[-2], "compute_s": float(episode.compute_time.sum()),
+              "cpu_s": cpu, "other_threads_cpu_s": cpu - main_cpu}
     if record:
         result |= {"recorder_s": inside[0], "size_mb": (out / "recording.rrd").stat().st_size / 1e6}
     return result
@@ -83,6 +88,12 @@ def main() -> None:
     wall0 = statistics.median(r["wall_s"] for r in plain)
     wall1 = statistics.median(r["wall_s"] for r in recorded)
     inside = statistics.median(r["recorder_s"] for r in recorded)
+    cpu0 = statistics.median(r["cpu_s"] for r in plain)
+    cpu1 = statistics.median(r["cpu_s"] for r in recorded)
+    bg0 = statistics.median(r["other_threads_cpu_s"] for r in plain)
+    bg1 = statistics.median(r["other_threads_cpu_s"] for r in recorded)
+    comp0 = statistics.median(r["compute_s"] for r in plain)
+    comp1 = statistics.median(r["compute_s"] for r in recorded)
     steps = plain[0]["steps"]
     print(f"{args.system}, {steps} steps, K={args.samples}, {args.threads} torch thread(s), {args.repeats} repeat(s):")
     print(f"  without recording: {wall0:.1f} s ({1e3 * wall0 / steps:.1f} ms per step)")
@@ -90,6 +101,10 @@ def main() -> None:
           f"overhead {100 * (wall1 - wall0) / wall0:+.1f}% of the run")
     print(f"  inside the recorder: {inside:.2f} s ({1e3 * inside / steps:.2f} ms per step), "
           f"{100 * inside / wall1:.1f}% of the recorded run")
+    print(f"  controller compute: {comp0:.1f} s without, {comp1:.1f} s with recording (the same work: a change is "
+          f"the machine's load)")
+    print(f"  process CPU: {cpu0:.1f} s without, {cpu1:.1f} s with recording ({100 * (cpu1 - cpu0) / cpu0:+.1f}%); "
+          f"threads besides the main one: {bg0:.2f} s without, {bg1:.2f} s with (rerun's encoder and writer)")
     print(f"  recording.rrd: {recorded[-1]['size_mb']:.1f} MB ({out / 'recording.rrd'})")
     if args.json:
         Path(args.json).write_text(json.dumps({"args": vars(args), "plain": plain, "recorded": recorded}, indent=1))
