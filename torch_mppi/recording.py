@@ -26,7 +26,6 @@ episodes, episode 0 is recorded (the first index of every batch dimension).
 
 from __future__ import annotations
 
-import collections
 import math
 import uuid
 from collections.abc import Sequence
@@ -120,7 +119,7 @@ class Recorder:
         trail_steps: int = 300,
         target: Sequence[float] | None = None,
         plan: str = "mean",
-        send_every: int = 10,
+        send_every: int = 25,
         recording_id: str | None = None,
         seed: int = 0,
     ) -> None:
@@ -142,7 +141,8 @@ class Recorder:
         visuals = self.kinematics.visuals()
         self.drawn_links = list(dict.fromkeys(v.link for v in visuals))
         self.generator = torch.Generator().manual_seed(seed)
-        self.trail: collections.deque[np.ndarray] = collections.deque(maxlen=trail_steps)
+        self.trail_steps = trail_steps
+        self._trail = np.zeros((0, 3), dtype=np.float32)  # the last trail_steps tip positions
         self.steps, self.closed = 0, False
         self._x: Tensor | None = None
         self._buffer: list[dict] = []
@@ -264,10 +264,10 @@ class Recorder:
             running = self._cost.running(x_next, u).reshape(n)
         T = T.numpy().astype(np.float32)
         tips = T[:, -1, :3, 3]
-        trails = []
-        for tip in tips[:n]:
-            self.trail.append(tip)
-            trails.append(np.stack(self.trail))
+        history = np.concatenate((self._trail, tips[:n]))  # the trail so far, then this batch's tips
+        ends = np.arange(len(self._trail) + 1, len(history) + 1)
+        trails = [history[max(0, end - self.trail_steps) : end] for end in ends]
+        self._trail = history[-self.trail_steps :]
         rollout_tips = tips[n : n + n * s * p].reshape(n * s, p, 3)
         w = stack("weights").double()
         colors = weight_colors((w / w.amax(-1, keepdim=True).clamp(min=1e-300)).reshape(-1).numpy())
