@@ -18,6 +18,14 @@ def test_samples_have_the_covariance_and_are_seeded():
     torch.testing.assert_close(noise.precision, torch.linalg.inv(sigma))
 
 
+def test_low_rank_factor_gives_the_same_sample_on_every_joint():
+    noise = GaussianNoise(2, factor=torch.tensor([[10.0], [10.0]], dtype=F64), dtype=F64)
+    eps = noise.sample((1000, 5), torch.Generator().manual_seed(0))
+    assert torch.equal(eps[..., 0], eps[..., 1])
+    assert float(eps[..., 0].std()) == pytest.approx(10.0, rel=0.05)
+    torch.testing.assert_close(noise.sigma, torch.full((2, 2), 100.0, dtype=F64))
+
+
 def test_diagonal_std():
     noise = GaussianNoise(3, std=torch.tensor([1.0, 2.0, 3.0]), dtype=F64)
     torch.testing.assert_close(noise.sigma, torch.diag(torch.tensor([1.0, 4.0, 9.0], dtype=F64)))
@@ -31,8 +39,34 @@ def test_diagonal_std():
         ({"sigma": torch.eye(3)}, "shape"),
         ({"std": -1.0}, "std"),
         ({}, "exactly one"),
+        ({"factor": torch.ones(3, 1)}, "factor has shape"),
     ],
 )
 def test_bad_covariances_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         GaussianNoise(2, **kwargs)
+
+
+def test_wiener_paths_have_zero_mean_variance_nu_t_and_the_gaussian_density():
+    """Seed eq. 1.5-1.7: increments with <dxi^2> = nu dt give x(t) ~ N(0, nu t)."""
+    from torch_mppi.noise import WienerProcess
+
+    nu, dt, steps, n = 0.7, 0.01, 200, 20000
+    process = WienerProcess(nu, dtype=F64)
+    paths = process.paths(n, steps, dt, torch.Generator().manual_seed(5))[..., 0]  # (n, steps + 1)
+    for i in (10, 50, 200):
+        t = i * dt
+        x = paths[:, i]
+        assert abs(float(x.mean())) < 4 * (nu * t / n) ** 0.5  # 4 standard errors
+        assert float(x.var()) == pytest.approx(nu * t, rel=4 * (2 / n) ** 0.5)
+        # Kolmogorov-Smirnov distance to the CDF of eq. 1.7's Gaussian
+        xs = x.sort().values
+        cdf = 0.5 * (1 + torch.erf(xs / (2 * nu * t) ** 0.5))
+        ecdf = torch.arange(1, n + 1, dtype=F64) / n
+        assert float((cdf - ecdf).abs().max()) < 1.63 / n**0.5  # the 1% critical value
+        # the density integrates to one and peaks at 1 / sqrt(2 pi nu t)
+        grid = torch.linspace(-6 * (nu * t) ** 0.5, 6 * (nu * t) ** 0.5, 2001, dtype=F64)
+        assert float(torch.trapezoid(process.density(grid, t), grid)) == pytest.approx(1.0, abs=1e-6)
+    # independent increments: the variance grows linearly, not faster
+    v = paths.var(0)
+    assert float(v[200] / v[100]) == pytest.approx(2.0, rel=0.06)
