@@ -45,7 +45,9 @@ def test_conf_dir_is_the_checkouts():
 @pytest.mark.parametrize("group_option", [(g, o) for g in GROUPS for o in options(g)], ids="{0[0]}={0[1]}".format)
 def test_every_option_composes_and_builds(group_option):
     group, option = group_option
-    cfg = compose_cfg(f"{group}={option}", *TINY)
+    # a cost made for one system (arm_reach: a URDF arm's) is built with that system
+    own = [f"system={s}" for s in options("system") if group == "cost" and option.startswith(f"{s}_")]
+    cfg = compose_cfg(f"{group}={option}", *own[:1], *TINY)
     built = build(cfg)
     assert built.controller.num_samples == 8
     assert built.x0.shape == (built.model.nx,)

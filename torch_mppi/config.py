@@ -22,16 +22,27 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from torch_mppi import _checks
 from torch_mppi.controllers import MPPI
-from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState, swingup_cost
+from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState, reach_cost, swingup_cost
 from torch_mppi.noise import GaussianNoise
 from torch_mppi.sim import mismatched
-from torch_mppi.systems import Acrobot, CartPole, ControlAffineSystem, Pendulum, TwoLinkArm
+from torch_mppi.systems import (
+    Acrobot,
+    Arm7,
+    CartPole,
+    ControlAffineSystem,
+    KinematicArm,
+    Pendulum,
+    PlanarArm,
+    TwoLinkArm,
+)
 
 SYSTEMS: dict[str, type[ControlAffineSystem]] = {
     "acrobot": Acrobot,
     "two_link_arm": TwoLinkArm,
     "cartpole": CartPole,
     "pendulum": Pendulum,
+    "planar_arm": PlanarArm,
+    "arm7": Arm7,
 }
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
 DEVICES = ("cpu", "cuda")
@@ -39,7 +50,19 @@ DEVICES = ("cpu", "cuda")
 
 # -- schemas ----------------------------------------------------------------------------------------
 def _system_schema(name: str, system: type[ControlAffineSystem]) -> type:
-    """``name``, ``u_max``, ``u_min`` and one float per physical parameter, defaulting to the core's values."""
+    """``name``, ``u_max``, ``u_min`` and one float per physical parameter, defaulting to the core's values.
+
+    A URDF arm has no physical parameters: ``u_max`` (None: the URDF's joint-velocity limits) and ``home``
+    (its start, None: the arm's own home pose).
+    """
+    if issubclass(system, KinematicArm):
+        fields = [
+            ("name", str, field(default=name)),
+            ("u_max", float | None, field(default=None)),
+            ("u_min", float | None, field(default=None)),
+            ("home", list[float] | None, field(default=None)),
+        ]
+        return make_dataclass(f"{system.__name__}Config", fields)
     fields = [
         ("name", str, field(default=name)),
         ("u_max", float, field(default=system.default_u_max)),
@@ -75,6 +98,33 @@ class QuadraticCostConfig:
     control: float = 1e-3
     terminal: list[float] | None = None
     wrap: bool = True  # False: the plain difference x - goal, no angle wrapping (the seed's MATLAB cost)
+
+
+@dataclass
+class ReachCostConfig:
+    """:func:`torch_mppi.costs.reach_cost` of a URDF arm: ``target`` in the plane ``(x, y)`` or the world
+    ``(x, y, z)``; a run succeeds when the end effector stays within ``tolerance`` (m) over the last second."""
+
+    name: str = "reach"
+    target: list[float] = field(default_factory=lambda: [0.3, 0.8])
+    terminal: float = 10.0
+    control: float = 1e-2
+    limits: float = 100.0
+    tolerance: float = 0.03
+
+
+@dataclass
+class RecordingConfig:
+    """The Rerun recording of a run (:class:`torch_mppi.recording.Recorder`), ``recording.rrd`` in the run's
+    folder; ``enabled=false`` creates no Rerun stream at all."""
+
+    enabled: bool = True
+    best: int = 32  # highest-weight rollouts drawn per step
+    random: int = 8  # and this many others, drawn at random
+    max_points: int = 8  # points per drawn tip path at most
+    trail_steps: int = 300  # steps of the tip's trail
+    plan: str = "mean"  # mean | rollout: how the updated plan's path is drawn
+    send_every: int = 25  # steps buffered before they are written
 
 
 @dataclass
@@ -147,6 +197,7 @@ class Config:
     dtype: str = "float32"
     threads: int | None = None
     progress: bool = True
+    recording: RecordingConfig = field(default_factory=RecordingConfig)
 
 
 def register() -> None:
@@ -157,6 +208,7 @@ def register() -> None:
         cs.store(group="schema/system", name=name, node=schema)
     cs.store(group="schema/cost", name="swingup", node=SwingupCostConfig)
     cs.store(group="schema/cost", name="quadratic", node=QuadraticCostConfig)
+    cs.store(group="schema/cost", name="reach", node=ReachCostConfig)
     cs.store(group="schema/noise", name="gaussian", node=GaussianNoiseConfig)
     cs.store(group="schema/controller", name="mppi", node=MPPIConfig)
     cs.store(group="schema/sim", name="sim", node=SimConfig)
@@ -223,12 +275,14 @@ class Built:
     x0: torch.Tensor  # (nx,)
     sim: dict[str, Any]  # keyword arguments of torch_mppi.sim.simulate
     name: str  # the system's name
+    recording: dict[str, Any] | None = None  # keyword arguments of torch_mppi.recording.Recorder; None: off
 
 
 def refuse_unknown_keys(cfg: DictConfig) -> None:
     """Refuse keys that no schema has (added with ``+key=value``, which bypasses Hydra's check)."""
     nodes = {"": cfg, **{k: cfg[k] for k in ("system", "cost", "noise", "controller", "sim")}}
     nodes["sim.mismatch"] = cfg.sim.mismatch
+    nodes["recording"] = cfg.recording
     for path, node in nodes.items():
         schema = OmegaConf.get_type(node)
         if not is_dataclass(schema):
@@ -263,6 +317,10 @@ def build_system(cfg: DictConfig, device: torch.device, dtype: torch.dtype) -> C
     with keyed("system", ("name",)):
         name = _checks.one_of("name", node.name, tuple(SYSTEMS))
     cls = SYSTEMS[name]
+    if issubclass(cls, KinematicArm):
+        with keyed("system", node.keys()):
+            home = None if node.home is None else list(node.home)
+            return cls(u_max=node.u_max, u_min=node.u_min, home=home, dtype=dtype, device=device)
     params = {p: node[p] for p in cls.defaults}
     with keyed("system", node.keys(), {f"{cls.__name__} parameter ": ""}):
         return cls(u_max=node.u_max, u_min=node.u_min, dtype=dtype, device=device, **params)
@@ -273,7 +331,9 @@ def build_cost(cfg: DictConfig, model: ControlAffineSystem) -> Cost:
     node = cfg.cost
     nx, states = model.nx, ", ".join(model.state_names)
     with keyed("cost", ("name",)):
-        name = _checks.one_of("name", node.name, ("swingup", "quadratic"))
+        name = _checks.one_of("name", node.name, ("swingup", "quadratic", "reach"))
+    if name == "reach":
+        return build_reach_cost(node, model, cfg.system.name)
     with keyed("cost", node.keys()):
         for key in ("energy", "tip", "control"):
             if key in node:
@@ -292,6 +352,40 @@ def build_cost(cfg: DictConfig, model: ControlAffineSystem) -> Cost:
         if node.control > 0:
             cost = cost + ControlQuadratic(model.nu, 2.0 * node.control, model.dtype, model.device)
         return cost + QuadraticState(model, terminal, stage="terminal", wrap=wrap) if terminal is not None else cost
+
+
+def build_reach_cost(node: DictConfig, model: ControlAffineSystem, system: str) -> Cost:
+    """``cost.name=reach``: :func:`reach_cost` of a URDF arm."""
+    if not isinstance(model, KinematicArm):
+        arms = ", ".join(n for n, c in SYSTEMS.items() if issubclass(c, KinematicArm))
+        raise _error(f"cost.name='reach' is not accepted with system={system}: a URDF arm ({arms}) is")
+    target = list(node.target)
+    if len(target) not in (2, 3) or not all(math.isfinite(v) for v in target):
+        raise _error(f"cost.target={target} is not accepted: 2 (plane x, y) or 3 (world x, y, z) finite numbers are")
+    with keyed("cost", node.keys()):
+        for key in ("terminal", "control", "limits"):
+            _checks.nonnegative(key, node[key])
+        _checks.positive("tolerance", node.tolerance)
+    return reach_cost(model, target, node.terminal, node.control, node.limits)
+
+
+def build_recording(cfg: DictConfig) -> dict[str, Any] | None:
+    """The arguments of the run's :class:`torch_mppi.recording.Recorder`, checked; None when it is off."""
+    node = cfg.recording
+    if not node.enabled:
+        return None
+    with keyed("recording", node.keys()):
+        _checks.at_least("best", node.best, 0)
+        _checks.at_least("random", node.random, 0)
+        _checks.at_least("max_points", node.max_points, 2)
+        _checks.at_least("trail_steps", node.trail_steps, 1)
+        _checks.at_least("send_every", node.send_every, 1)
+        _checks.one_of("plan", node.plan, ("mean", "rollout"))
+        if node.best + node.random < 1:
+            raise ValueError(
+                f"best={node.best} and random={node.random} draw no rollout: best + random >= 1 is required"
+            )
+    return {k: node[k] for k in ("best", "random", "max_points", "trail_steps", "plan", "send_every")}
 
 
 def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
@@ -386,4 +480,5 @@ def build(cfg: DictConfig) -> Built:
     noise = build_noise(cfg, model)
     plant, x0, sim = build_sim(cfg, model)
     controller = build_controller(cfg, model, cost, noise)
-    return Built(model, plant, cost, noise, controller, x0, sim, cfg.system.name)
+    recording = build_recording(cfg)
+    return Built(model, plant, cost, noise, controller, x0, sim, cfg.system.name, recording)

@@ -59,3 +59,29 @@ def evaluate(system: ControlAffineSystem, episode: Episode) -> dict[str, Tensor 
         "compute_ms_p95": float(ct.quantile(0.95) * 1e3) if ct.numel() else float("nan"),
         "realtime_factor": duration / float(ct.sum()) if ct.numel() and float(ct.sum()) > 0 else float("inf"),
     }
+
+
+def evaluate_reach(system: ControlAffineSystem, episode: Episode, target: Tensor, tolerance: float) -> dict:
+    """Reaching metrics of a URDF arm (``system.end_effector``): ``target`` a world ``(3,)`` or plane ``(2,)`` point.
+
+    - ``success``: the end effector within ``tolerance`` of the target over the whole last second;
+    - ``reach_time``: the earliest time from which it stays within (NaN if it ends outside);
+    - ``final_distance``, ``min_distance`` (m).
+    """
+    target = torch.as_tensor(target, dtype=episode.states.dtype, device=episode.states.device)
+    if target.shape[-1] == 2:
+        target = torch.stack((target[..., 0], torch.zeros_like(target[..., 0]), target[..., 1]), dim=-1)
+    distance = (system.end_effector(episode.states) - target).norm(dim=-1)  # (..., T + 1)
+    inside = distance <= tolerance
+    n = inside.shape[-1]
+    idx = torch.arange(n, device=inside.device).expand_as(inside)
+    first_in = torch.where(~inside, idx, torch.full_like(idx, -1)).amax(-1) + 1
+    t = episode.time.to(inside.device)
+    reach_time = torch.cat((t, t.new_full((1,), float("nan"))))[first_in]
+    duration = float(episode.time[-1])
+    return {
+        "success": torch.isfinite(reach_time) & (reach_time <= duration - HOLD_SECONDS + 1e-9),
+        "reach_time": reach_time,
+        "final_distance": distance[..., -1],
+        "min_distance": distance.amin(-1),
+    }

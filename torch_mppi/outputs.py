@@ -195,7 +195,12 @@ def summary(name: str, metrics: dict[str, Any]) -> str:
     if metrics.get("status") not in (None, "ok"):
         return f"{name}: {metrics['status']}: {metrics.get('error')}"
     t_up = metrics.get("swingup_time")
-    if metrics.get("success"):
+    if "reach_time" in metrics:  # a URDF arm reaching a target
+        t_in, d = metrics.get("reach_time"), metrics.get("final_distance")
+        outcome = f"success, reached at {t_in:.1f} s" if metrics.get("success") else "failure, not at the target"
+        if d is not None:
+            outcome += f", final distance {1e3 * d:.0f} mm"
+    elif metrics.get("success"):
         outcome = f"success, swing-up {t_up:.1f} s"
     elif t_up is not None and math.isfinite(t_up):
         outcome = f"failure, upright only from {t_up:.1f} s"

@@ -2,7 +2,8 @@
 
 One run composes ``conf/``, checks and builds every object (:func:`torch_mppi.config.build`), runs one closed-loop
 episode and leaves in its Hydra output folder the composed config (``.hydra/``, plus the resolved
-``config.yaml``), ``metrics.json``, ``episode.npz`` and ``manifest.json``. The real work is :func:`run`, a plain
+``config.yaml``), ``metrics.json``, ``episode.npz``, ``manifest.json`` and, unless ``recording.enabled=false``,
+the Rerun recording ``recording.rrd``. The real work is :func:`run`, a plain
 function of a config and a folder, so that tests and scripts can call it after ``hydra.compose``.
 """
 
@@ -24,7 +25,7 @@ from tqdm import tqdm
 
 from torch_mppi import outputs
 from torch_mppi.config import Built, ConfigError, build
-from torch_mppi.metrics import evaluate
+from torch_mppi.metrics import evaluate, evaluate_reach
 from torch_mppi.report import parse_overrides, swept_keys
 from torch_mppi.sim import Observer, simulate
 
@@ -42,8 +43,24 @@ CONF_DIR = _conf_dir()
 
 
 def make_observers(cfg: DictConfig, output_dir: Path, built: Built) -> list[Observer]:
-    """Observers that watch the loop for this run (a recorder goes here); none yet."""
-    return []
+    """Observers that watch the loop for this run: the Rerun recorder (``recording.rrd`` in the run's folder),
+    unless ``recording.enabled=false`` (then rerun is not even imported and no stream is created)."""
+    if built.recording is None:
+        return []
+    from torch_mppi.recording import Recorder
+
+    built.controller.keep_states = True  # the recorder draws the sampled rollouts
+    target = list(cfg.cost.target) if cfg.cost.name == "reach" else None
+    path = Path(output_dir) / "recording.rrd"
+    return [Recorder(built.model, path, dt=built.sim["dt"], target=target, **built.recording)]
+
+
+def _close(observers: Sequence[Observer]) -> None:
+    """Close the observers that hold a stream (a recorder writes its last steps)."""
+    for observer in observers:
+        close = getattr(observer, "close", None)
+        if callable(close):
+            close()
 
 
 def _fail(output_dir: Path, manifest: dict, metrics: dict, status: str, error: str) -> None:
@@ -112,12 +129,21 @@ def run(
         )
     except BaseException as err:  # keep what was recorded, even on Ctrl-C
         bar.close()
+        try:
+            _close(watchers)
+        except Exception:  # the run's own error is the one to report
+            pass
         outputs.save_npz(out / "episode.npz", tape.arrays())
         metrics.update(steps=tape.steps, steps_total=steps)
         _fail(out, manifest, metrics, "error", f"{type(err).__name__}: {err}")
         raise
     bar.close()
+    _close(watchers)
     metrics.update(outputs.jsonable(evaluate(built.model, episode)))
+    if cfg.cost.name == "reach":  # a URDF arm: success is reaching the target, there is no swing-up
+        target = torch.tensor(list(cfg.cost.target), dtype=episode.states.dtype)
+        metrics.update(outputs.jsonable(evaluate_reach(built.model, episode, target, cfg.cost.tolerance)))
+        metrics["swingup_time"] = None
     metrics.update(
         status="ok",
         duration=float(episode.time[-1]),

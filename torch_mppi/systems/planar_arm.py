@@ -59,7 +59,8 @@ class KinematicArm(ControlAffineSystem):
         self.q_max = torch.tensor(hi, dtype=self.dtype, device=self.device)
         home_t = torch.zeros(n) if home is None else torch.as_tensor(home)
         if home_t.shape != (n,):
-            raise ValueError(f"home has shape {tuple(home_t.shape)}: ({n},) joint angles are required")
+            names = ", ".join(self.state_names)
+            raise ValueError(f"home={home_t.tolist()} is not accepted: {n} joint angles ({names}) are")
         self.home = home_t.to(dtype=self.dtype, device=self.device)
 
     def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> KinematicArm:
