@@ -61,7 +61,7 @@ def test_defaults_follow_the_system(system):
     tuning = OmegaConf.load(CONF_DIR / "tuning" / f"{system}.yaml")
     assert cfg.noise.std == tuning.noise.std and cfg.sim.duration == tuning.sim.duration
     cost = OmegaConf.load(CONF_DIR / "cost" / f"{system}_swingup.yaml")
-    assert cfg.cost.name == cost.name and cfg.cost.state == cost.get("state")
+    assert cfg.cost.name == cost.name and cfg.cost.get("state") == cost.get("state")
     built = build(cfg)
     assert built.model.nu == built.noise.nu
 

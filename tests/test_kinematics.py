@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from torch_mppi.kinematics import Kinematics, acrobot_urdf, cartpole_urdf, packaged_urdf, urdf_for
-from torch_mppi.systems import Acrobot, Arm7, CartPole, PlanarArm, TwoLinkArm
+from torch_mppi.systems import Acrobot, Arm7, CartPole, Pendulum, PlanarArm, TwoLinkArm
 
 F64 = torch.float64
 ATOL = 1e-6  # pytorch-kinematics parses URDF origins in float32: about 1e-7 relative on link lengths
@@ -27,8 +27,9 @@ def random_states(n, nx, scale=4.0):
         Acrobot(dtype=F64),
         Acrobot(dtype=F64, l1=0.6, l2=1.35, lc1=0.3, lc2=0.7, I1=0.2, I2=0.9),
         TwoLinkArm(dtype=F64, l1=1.7, l2=0.45),
+        Pendulum(dtype=F64, l=0.6),
     ],
-    ids=["cartpole", "cartpole-l0.73", "acrobot", "acrobot-lengths", "two-link-arm"],
+    ids=["cartpole", "cartpole-l0.73", "acrobot", "acrobot-lengths", "two-link-arm", "pendulum-l0.6"],
 )
 def test_fk_tip_equals_the_systems_tip_at_random_states(system):
     kin = Kinematics.of(system)

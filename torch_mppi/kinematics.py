@@ -148,19 +148,47 @@ def acrobot_urdf(
 """
 
 
+def pendulum_urdf(l: float, m: float = 1.0) -> str:
+    """The pendulum: one revolute joint ``pivot`` (theta from the downward vertical), the point mass at the tip."""
+    return f"""<?xml version="1.0"?>
+<robot name="pendulum">
+  {_MATERIALS}
+  <link name="base">
+    <visual><geometry><sphere radius="0.05"/></geometry><material name="cart"/></visual>
+  </link>
+  <link name="rod">{_rod(l, 0.02, "link")}</link>
+  <link name="tip">
+    {_inertial(m, 0.0, 0.0)}
+    <visual><geometry><sphere radius="0.06"/></geometry><material name="bob"/></visual>
+  </link>
+  <joint name="pivot" type="continuous">
+    <parent link="base"/><child link="rod"/><axis xyz="{PLANE_AXIS}"/>
+  </joint>
+  <joint name="tip" type="fixed">
+    <parent link="rod"/><child link="tip"/><origin xyz="0 0 {_f(-l)}"/>
+  </joint>
+</robot>
+"""
+
+
 def urdf_for(system) -> str:
-    """The URDF of ``system`` from its current parameters (cart-pole, acrobot or two-link arm, URDF arms)."""
+    """The URDF of ``system`` from its current parameters (cart-pole, acrobot, two-link arm, pendulum; URDF arms)."""
     from torch_mppi.systems.acrobot import Acrobot
     from torch_mppi.systems.cartpole import CartPole
+    from torch_mppi.systems.pendulum import Pendulum
 
     if isinstance(system, CartPole):
         return cartpole_urdf(_scalar(system, "l"), _scalar(system, "m1"), _scalar(system, "m2"))
     if isinstance(system, Acrobot):
         names = ("l1", "l2", "m1", "m2", "lc1", "lc2", "I1", "I2")
         return acrobot_urdf(*(_scalar(system, n) for n in names))
+    if isinstance(system, Pendulum):
+        return pendulum_urdf(_scalar(system, "l"), _scalar(system, "m"))
     if getattr(system, "urdf", None) is not None:
         return system.urdf
-    raise ValueError(f"{type(system).__name__} has no URDF description: CartPole, Acrobot and URDF arms have one")
+    raise ValueError(
+        f"{type(system).__name__} has no URDF description: CartPole, Acrobot, Pendulum and the URDF arms have one"
+    )
 
 
 @dataclass
