@@ -45,7 +45,9 @@ def test_conf_dir_is_the_checkouts():
 @pytest.mark.parametrize("group_option", [(g, o) for g in GROUPS for o in options(g)], ids="{0[0]}={0[1]}".format)
 def test_every_option_composes_and_builds(group_option):
     group, option = group_option
-    cfg = compose_cfg(f"{group}={option}", *TINY)
+    # a cost made for one system (arm_reach: a URDF arm's) is built with that system
+    own = [f"system={s}" for s in options("system") if group == "cost" and option.startswith(f"{s}_")]
+    cfg = compose_cfg(f"{group}={option}", *own[:1], *TINY)
     built = build(cfg)
     assert built.controller.num_samples == 8
     assert built.x0.shape == (built.model.nx,)
@@ -59,7 +61,7 @@ def test_defaults_follow_the_system(system):
     tuning = OmegaConf.load(CONF_DIR / "tuning" / f"{system}.yaml")
     assert cfg.noise.std == tuning.noise.std and cfg.sim.duration == tuning.sim.duration
     cost = OmegaConf.load(CONF_DIR / "cost" / f"{system}_swingup.yaml")
-    assert cfg.cost.name == cost.name and cfg.cost.state == cost.get("state")
+    assert cfg.cost.name == cost.name and cfg.cost.get("state") == cost.get("state")
     built = build(cfg)
     assert built.model.nu == built.noise.nu
 
