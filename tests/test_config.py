@@ -4,20 +4,17 @@ before any rollout with one line naming the key; the CLI exits non-zero for each
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
+from hydra_util import REPO, compose_cfg, env
 from omegaconf import OmegaConf
 
 from torch_mppi.config import ConfigError, build
 from torch_mppi.run import CONF_DIR
 
-REPO = Path(__file__).resolve().parents[1]
 GROUPS = ("system", "cost", "noise", "controller", "sim", "tuning", "experiment")
 TINY = ["controller.num_samples=8", "sim.duration=0.05", "progress=false"]
 
@@ -26,15 +23,6 @@ def options(group: str) -> list[str]:
     return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
 
 
-def compose_cfg(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=list(overrides))
-
-
-def env() -> dict[str, str]:
-    e = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    e["PYTHONPATH"] = str(REPO) + os.pathsep + e.get("PYTHONPATH", "")
-    return e
 
 
 def test_conf_dir_is_the_checkouts():

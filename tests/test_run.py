@@ -4,7 +4,6 @@ launchers (tiny episodes: the point is the plumbing, not the swing-up)."""
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -12,13 +11,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
+from hydra_util import REPO, compose_cfg, env
 
 from torch_mppi.config import ConfigError
 from torch_mppi.report import report
 from torch_mppi.run import CONF_DIR, run
 
-REPO = Path(__file__).resolve().parents[1]
 TINY = ["controller.num_samples=16", "sim.duration=0.1", "progress=false"]
 METRIC_KEYS = {
     "status", "success", "swingup_time", "final_state", "cost", "energy", "effort", "smoothness",
@@ -27,16 +25,6 @@ METRIC_KEYS = {
 MANIFEST_KEYS = {"seed", "git_commit", "packages", "torch_threads", "cpu", "gpu", "start_time", "end_time"}
 
 
-def compose_cfg(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=list(overrides))
-
-
-def env() -> dict[str, str]:
-    e = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    e["PYTHONPATH"] = str(REPO) + os.pathsep + e.get("PYTHONPATH", "")
-    e["MPLBACKEND"] = "Agg"
-    return e
 
 
 def cli(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:

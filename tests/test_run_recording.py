@@ -9,11 +9,11 @@ import warnings
 import pytest
 import rerun
 import torch
-from hydra import compose, initialize_config_dir
+from hydra_util import compose_cfg
 from rerun.chunk import RrdReader
 
 from torch_mppi.config import ConfigError, build
-from torch_mppi.run import CONF_DIR, run
+from torch_mppi.run import run
 
 TINY = ["controller.num_samples=16", "sim.duration=0.1", "progress=false", "threads=1"]
 
@@ -24,10 +24,6 @@ def _strict(_seeded):
     yield
     rerun.set_strict_mode(False)
 
-
-def compose_cfg(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=list(overrides))
 
 
 def rows(path):
