@@ -164,3 +164,16 @@ def test_wheel_ships_every_package_and_conf():
     for path in CONF_DIR.rglob("*"):
         if path.is_file():
             assert any(path.relative_to(CONF_DIR).match(g) for g in globs), path
+
+
+def test_batched_episodes_give_per_episode_and_aggregate_metrics(tmp_path):
+    cfg = compose_cfg("sim.episodes=3", "sim.mismatch.mode=uniform", "sim.initial_state_std=0.1",
+                      "recording.enabled=false", *TINY)
+    metrics = run(cfg, tmp_path)
+    assert metrics["episodes"] == 3 and len(metrics["per_episode"]["success"]) == 3
+    assert 0.0 <= metrics["success_ci95"][0] <= metrics["success"] <= metrics["success_ci95"][1] <= 1.0
+    arrays = np.load(tmp_path / "episode.npz")
+    assert arrays["states"].shape[0] == 3 and arrays["commands"].shape[:2] == (3, arrays["time"].shape[0] - 1)
+    x0 = arrays["states"][:, 0]
+    assert len({tuple(row) for row in x0.round(6)}) == 3  # three different initial states
+    assert "episodes succeeded" in metrics["summary"]

@@ -118,3 +118,20 @@ def test_bad_episode_settings_are_refused(kwargs, match):
     model = Pendulum()
     with pytest.raises(ValueError, match=match):
         simulate(swingup_controller(model, std=1.0, K=4), model, model.hanging(), **kwargs)
+
+
+def test_wilson_interval_and_aggregate():
+    from torch_mppi.metrics import aggregate, wilson_interval
+
+    lo, hi = wilson_interval(19, 20)
+    assert lo == pytest.approx(0.7639, abs=1e-3) and hi == pytest.approx(0.9911, abs=1e-3)  # textbook values
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
+    per = {"success": torch.tensor([True, False, True, True]),
+           "swingup_time": torch.tensor([3.0, float("nan"), 5.0, 4.0]),
+           "energy": torch.tensor([1.0, 2.0, 3.0, 4.0]), "effort": torch.ones(4), "smoothness": torch.zeros(4),
+           "cost": torch.tensor([1.0, 1.0, 1.0, 5.0])}
+    agg = aggregate(per)
+    assert agg["episodes"] == 4 and agg["successes"] == 3 and agg["success"] == 0.75
+    assert agg["swingup_time"] == 4.0 and agg["swingup_time_worst"] == 5.0
+    assert agg["energy"] == 2.5 and agg["cost"] == 2.0
+    assert agg["success_ci95"] == list(wilson_interval(3, 4))

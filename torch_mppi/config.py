@@ -181,6 +181,8 @@ class SimConfig:
     substeps: int = 1
     seed: int = 0
     initial_state: list[float] | None = None
+    episodes: int = 1  # E episodes advanced together (E x K rollouts per step), each with its own noise
+    initial_state_std: float = 0.0  # std of a Gaussian spread of the E initial states around initial_state
     mismatch: MismatchConfig = field(default_factory=MismatchConfig)
 
 
@@ -424,6 +426,8 @@ def build_sim(cfg: DictConfig, model: ControlAffineSystem) -> tuple[ControlAffin
         _checks.nonnegative("control_noise_std", node.control_noise_std)
         _checks.nonnegative("process_noise_std", node.process_noise_std)
         _checks.at_least("substeps", node.substeps, 1)
+        _checks.at_least("episodes", node.episodes, 1)
+        _checks.nonnegative("initial_state_std", node.initial_state_std)
         if node.duration < node.dt:
             raise ValueError(f"duration={node.duration} is not accepted: it must be >= sim.dt={node.dt}")
     if node.initial_state is None:
@@ -439,8 +443,12 @@ def build_sim(cfg: DictConfig, model: ControlAffineSystem) -> tuple[ControlAffin
     mm = node.mismatch
     names = None if mm.names is None else list(mm.names)
     generator = torch.Generator().manual_seed(node.seed)
+    batch = (node.episodes,) if node.episodes > 1 else ()
     with keyed("sim.mismatch", mm.keys(), {"mismatch parameter ": "names="}):
-        plant = mismatched(model, mm.relative, names, mm.mode, generator=generator)
+        plant = mismatched(model, mm.relative, names, mm.mode, batch_shape=batch, generator=generator)
+    if batch:
+        spread = torch.randn(*batch, model.nx, generator=generator, dtype=model.dtype).to(model.device)
+        x0 = x0.expand(*batch, model.nx) + node.initial_state_std * spread
     kwargs = {
         "duration": node.duration,
         "dt": node.dt,

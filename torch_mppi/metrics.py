@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import Tensor
 
@@ -85,3 +87,40 @@ def evaluate_reach(system: ControlAffineSystem, episode: Episode, target: Tensor
         "final_distance": distance[..., -1],
         "min_distance": distance.amin(-1),
     }
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95% for ``z = 1.96``); ``(0, 1)`` when ``n = 0``."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+PER_EPISODE = ("success", "swingup_time", "energy", "effort", "smoothness", "cost", "final_state")
+
+
+def aggregate(metrics: dict[str, Tensor | float]) -> dict[str, object]:
+    """Summary of a batch of episodes from :func:`evaluate`'s per-episode entries (batch shape ``(E,)``).
+
+    ``success``: the success rate, with its Wilson 95% interval ``success_ci95``; ``swingup_time``: the median
+    over the successful episodes (``swingup_time_worst`` their maximum); energy, effort, smoothness and cost:
+    means; ``per_episode``: every entry of :data:`PER_EPISODE` per episode.
+    """
+    success = torch.as_tensor(metrics["success"]).flatten()
+    n, k = success.numel(), int(success.sum())
+    times = torch.as_tensor(metrics["swingup_time"]).flatten()[success]
+    out: dict[str, object] = {
+        "episodes": n,
+        "successes": k,
+        "success": k / n,
+        "success_ci95": list(wilson_interval(k, n)),
+        "swingup_time": float(times.median()) if k else float("nan"),
+        "swingup_time_worst": float(times.max()) if k else float("nan"),
+        "per_episode": {name: metrics[name] for name in PER_EPISODE if name in metrics},
+    }
+    for name in ("energy", "effort", "smoothness", "cost"):
+        out[name] = float(torch.as_tensor(metrics[name], dtype=torch.float64).mean())
+    return out

@@ -200,6 +200,11 @@ def summary(name: str, metrics: dict[str, Any]) -> str:
         outcome = f"success, reached at {t_in:.1f} s" if metrics.get("success") else "failure, not at the target"
         if d is not None:
             outcome += f", final distance {1e3 * d:.0f} mm"
+    elif metrics.get("episodes", 1) > 1:  # a batch of episodes
+        lo, hi = metrics["success_ci95"]
+        outcome = f"{metrics['successes']}/{metrics['episodes']} episodes succeeded (95% CI {lo:.0%}-{hi:.0%})"
+        if t_up is not None:
+            outcome += f", median swing-up {t_up:.1f} s"
     elif metrics.get("success"):
         outcome = f"success, swing-up {t_up:.1f} s"
     elif t_up is not None and math.isfinite(t_up):

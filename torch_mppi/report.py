@@ -147,7 +147,7 @@ def by_value(rows: list[dict[str, Any]], key: str) -> list[dict[str, Any]]:
             "jobs": len(group),
             "finished": len(done),
             "failed": len(group) - len(done),
-            "success_rate": sum(bool(row["success"]) for row in done) / len(done) if done else math.nan,
+            "success_rate": sum(float(row["success"] or 0) for row in done) / len(done) if done else math.nan,
             "mean_cost": sum(costs) / len(costs) if costs else math.nan,
             "costs": costs,
         })  # fmt: skip

@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from torch_mppi import outputs
 from torch_mppi.config import Built, ConfigError, build
-from torch_mppi.metrics import evaluate, evaluate_reach
+from torch_mppi.metrics import aggregate, evaluate, evaluate_reach
 from torch_mppi.report import parse_overrides, swept_keys
 from torch_mppi.sim import Observer, simulate
 
@@ -139,7 +139,10 @@ def run(
         raise
     bar.close()
     _close(watchers)
-    metrics.update(outputs.jsonable(evaluate(built.model, episode)))
+    measured = evaluate(built.model, episode)
+    if built.x0.ndim > 1:  # a batch of episodes: the aggregate, and every episode's own metrics
+        measured.update(aggregate(measured))
+    metrics.update(outputs.jsonable(measured))
     if cfg.cost.name == "reach":  # a URDF arm: success is reaching the target, there is no swing-up
         target = torch.tensor(list(cfg.cost.target), dtype=episode.states.dtype)
         metrics.update(outputs.jsonable(evaluate_reach(built.model, episode, target, cfg.cost.tolerance)))
