@@ -23,7 +23,7 @@ from omegaconf import OmegaConf
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import seed_figures as figs  # noqa: E402
 
-from torch_mppi.config import build  # noqa: E402
+from torch_mppi.build import build  # noqa: E402
 
 OURS = ("cartpole_swingup", "acrobot_swingup")
 SEEDS = ("seed_cartpole", "seed_acrobot", "seed_two_link_arm")

@@ -1,5 +1,5 @@
-"""conf/ and torch_mppi/config.py: every option of every group composes and builds; bad values are refused
-before any rollout with one line naming the key; the CLI exits non-zero for each."""
+"""conf/, torch_mppi/config.py and torch_mppi/build.py: every option of every group composes and builds; bad
+values are refused before any rollout with one line naming the key; the CLI exits non-zero for each."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import torch
 from hydra_util import REPO, compose_cfg, env
 from omegaconf import OmegaConf
 
-from torch_mppi.config import ConfigError, build
+from torch_mppi.build import ConfigError, build
 from torch_mppi.run import CONF_DIR
 
 GROUPS = ("system", "cost", "noise", "controller", "sim", "tuning", "experiment")

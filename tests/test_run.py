@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from hydra_util import REPO, compose_cfg, env
 
-from torch_mppi.config import ConfigError
+from torch_mppi.build import ConfigError
 from torch_mppi.report import report
 from torch_mppi.run import CONF_DIR, run
 

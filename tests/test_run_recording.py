@@ -12,7 +12,7 @@ import torch
 from hydra_util import compose_cfg
 from rerun.chunk import RrdReader
 
-from torch_mppi.config import ConfigError, build
+from torch_mppi.build import ConfigError, build
 from torch_mppi.run import run
 
 TINY = ["controller.num_samples=16", "sim.duration=0.1", "progress=false", "threads=1"]

@@ -1,6 +1,6 @@
 """The Hydra app: ``python -m torch_mppi.run [group=option ...] [key=value ...]`` (or the ``torch-mppi`` script).
 
-One run composes ``conf/``, checks and builds every object (:func:`torch_mppi.config.build`), runs one closed-loop
+One run composes ``conf/``, checks and builds every object (:func:`torch_mppi.build.build`), runs one closed-loop
 episode and leaves in its Hydra output folder the composed config (``.hydra/``, plus the resolved
 ``config.yaml``), ``metrics.json``, ``episode.npz``, ``manifest.json`` and, unless ``recording.enabled=false``,
 the Rerun recording ``recording.rrd``. The real work is :func:`run`, a plain
@@ -24,7 +24,7 @@ from omegaconf.errors import OmegaConfBaseException
 from tqdm import tqdm
 
 from torch_mppi import outputs
-from torch_mppi.config import Built, ConfigError, build
+from torch_mppi.build import Built, ConfigError, build
 from torch_mppi.metrics import aggregate, evaluate, evaluate_reach
 from torch_mppi.report import parse_overrides, swept_keys
 from torch_mppi.sim import Observer, simulate

@@ -1,0 +1,299 @@
+"""The one place where a configuration becomes objects, checked before any rollout.
+
+:func:`build` constructs the system, the plant, the cost, the noise and the controller, in that order; a value
+the core refuses (each core constructor raises a ``ValueError`` naming its parameter) is re-worded into one line
+that names the config key: ``config error: controller.lambda_=-1.0 is not accepted: it must be ...``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, fields, is_dataclass
+from typing import Any
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from torch_mppi import _checks
+from torch_mppi.config import DEVICES, DTYPES, SYSTEMS
+from torch_mppi.controllers import MPPI
+from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState, reach_cost, swingup_cost
+from torch_mppi.noise import GaussianNoise
+from torch_mppi.sim import mismatched
+from torch_mppi.systems import ControlAffineSystem, KinematicArm
+
+
+# -- errors -----------------------------------------------------------------------------------------
+class ConfigError(ValueError):
+    """A configuration value that is not accepted; ``str()`` is one line naming the key, the value and what is
+    accepted."""
+
+
+def _error(message: str) -> ConfigError:
+    return ConfigError("config error: " + " ".join(message.split()))
+
+
+@contextmanager
+def keyed(prefix: str, keys: Iterable[str], phrases: dict[str, str] | None = None) -> Iterator[None]:
+    """Re-word a core ``ValueError`` raised inside as a :class:`ConfigError` naming ``prefix.key``.
+
+    Every ``key=`` of the message (for ``key`` in ``keys``, the group's config keys) becomes ``prefix.key=``;
+    ``phrases`` are replaced first (``{"noise sigma": "sigma"}``). A message naming no key gets ``prefix: ``.
+    """
+    try:
+        yield
+    except ConfigError:
+        raise
+    except ValueError as err:
+        message = str(err)
+        for old, new in (phrases or {}).items():
+            message = message.replace(old, new)
+        names = sorted(keys, key=len, reverse=True)
+        pattern = re.compile(r"(?<![\w.])(" + "|".join(map(re.escape, names)) + r")=") if names else None
+        count = 0
+        if pattern is not None:
+            message, count = pattern.subn(lambda m: f"{prefix}.{m.group(1)}=", message)
+        if count == 0:
+            message = f"{prefix}: {message}"
+        raise _error(message) from err
+
+
+def _weights(key: str, value: Any, n: int, what: str) -> list[float] | None:
+    """A list of ``n`` finite non-negative numbers, or None."""
+    if value is None:
+        return None
+    values = list(value)
+    if len(values) != n or not all(math.isfinite(v) and v >= 0 for v in values):
+        raise _error(f"{key}={values} is not accepted: a list of {n} finite numbers >= 0 ({what}) is accepted")
+    return [float(v) for v in values]
+
+
+# -- building ---------------------------------------------------------------------------------------
+@dataclass
+class Built:
+    """What a configuration becomes: the controller (with its model, cost and noise) and the plant to run."""
+
+    model: ControlAffineSystem
+    plant: ControlAffineSystem
+    cost: Cost
+    noise: GaussianNoise
+    controller: MPPI
+    x0: torch.Tensor  # (nx,)
+    sim: dict[str, Any]  # keyword arguments of torch_mppi.sim.simulate
+    name: str  # the system's name
+    recording: dict[str, Any] | None = None  # keyword arguments of torch_mppi.recording.Recorder; None: off
+
+
+def refuse_unknown_keys(cfg: DictConfig) -> None:
+    """Refuse keys that no schema has (added with ``+key=value``, which bypasses Hydra's check)."""
+    nodes = {"": cfg, **{k: cfg[k] for k in ("system", "cost", "noise", "controller", "sim")}}
+    nodes["sim.mismatch"] = cfg.sim.mismatch
+    nodes["recording"] = cfg.recording
+    for path, node in nodes.items():
+        schema = OmegaConf.get_type(node)
+        if not is_dataclass(schema):
+            continue
+        known = [f.name for f in fields(schema)]
+        for key in node.keys():
+            if key not in known:
+                full = f"{path}.{key}" if path else str(key)
+                raise _error(
+                    f"{full}={node[key]!r} is not accepted: {schema.__name__} has no key {key!r} "
+                    f"(its keys: {', '.join(known)})"
+                )
+
+
+def resolve_device(cfg: DictConfig) -> tuple[torch.device, torch.dtype]:
+    """``device`` and ``dtype``, checked (``device=cuda`` needs a visible GPU)."""
+    try:
+        device = _checks.one_of("device", cfg.device, DEVICES)
+        dtype = _checks.one_of("dtype", cfg.dtype, tuple(DTYPES))
+        if cfg.threads is not None:
+            _checks.at_least("threads", cfg.threads, 1)
+    except ValueError as err:  # top-level keys: the core's message already names them
+        raise _error(str(err)) from err
+    if device == "cuda" and not torch.cuda.is_available():
+        raise _error(f"device='cuda' is not accepted: no CUDA GPU is visible to torch {torch.__version__}; cpu is")
+    return torch.device(device), DTYPES[dtype]
+
+
+def build_system(cfg: DictConfig, device: torch.device, dtype: torch.dtype) -> ControlAffineSystem:
+    """The controller's model, ``system.name`` with ``system.*`` parameters."""
+    node = cfg.system
+    with keyed("system", ("name",)):
+        name = _checks.one_of("name", node.name, tuple(SYSTEMS))
+    cls = SYSTEMS[name]
+    if issubclass(cls, KinematicArm):
+        with keyed("system", node.keys()):
+            home = None if node.home is None else list(node.home)
+            return cls(u_max=node.u_max, u_min=node.u_min, home=home, dtype=dtype, device=device)
+    params = {p: node[p] for p in cls.defaults}
+    with keyed("system", node.keys(), {f"{cls.__name__} parameter ": ""}):
+        return cls(u_max=node.u_max, u_min=node.u_min, dtype=dtype, device=device, **params)
+
+
+def build_cost(cfg: DictConfig, model: ControlAffineSystem) -> Cost:
+    """``cost.name``: ``swingup`` (:func:`swingup_cost`) or ``quadratic``."""
+    node = cfg.cost
+    nx, states = model.nx, ", ".join(model.state_names)
+    with keyed("cost", ("name",)):
+        name = _checks.one_of("name", node.name, ("swingup", "quadratic", "reach"))
+    if name == "reach":
+        return build_reach_cost(node, model, cfg.system.name)
+    with keyed("cost", node.keys()):
+        for key in ("energy", "tip", "control"):
+            if key in node:
+                _checks.nonnegative(key, node[key])
+        if name == "swingup":
+            lqr_q = _weights("cost.lqr_q", node.lqr_q, nx, f"one per state {states}")
+            state = _weights("cost.state", node.state, nx, f"one per state {states}")
+            _checks.positive("lqr_r", node.lqr_r)
+            _checks.positive("cap", node.cap)
+            return swingup_cost(model, node.energy, node.tip, node.control, lqr_q, node.lqr_r, node.cap, state)
+        default = [1.0 if i in model.velocity_index else 10.0 for i in range(nx)]
+        state = _weights("cost.state", node.state, nx, f"one per state {states}") or default
+        terminal = _weights("cost.terminal", node.terminal, nx, f"one per state {states}")
+        wrap = node.get("wrap", True)
+        cost = QuadraticState(model, state, wrap=wrap)
+        if node.control > 0:
+            cost = cost + ControlQuadratic(model.nu, 2.0 * node.control, model.dtype, model.device)
+        return cost + QuadraticState(model, terminal, stage="terminal", wrap=wrap) if terminal is not None else cost
+
+
+def build_reach_cost(node: DictConfig, model: ControlAffineSystem, system: str) -> Cost:
+    """``cost.name=reach``: :func:`reach_cost` of a URDF arm."""
+    if not isinstance(model, KinematicArm):
+        arms = ", ".join(n for n, c in SYSTEMS.items() if issubclass(c, KinematicArm))
+        raise _error(f"cost.name='reach' is not accepted with system={system}: a URDF arm ({arms}) is")
+    target = list(node.target)
+    if len(target) not in (2, 3) or not all(math.isfinite(v) for v in target):
+        raise _error(f"cost.target={target} is not accepted: 2 (plane x, y) or 3 (world x, y, z) finite numbers are")
+    with keyed("cost", node.keys()):
+        for key in ("terminal", "control", "limits"):
+            _checks.nonnegative(key, node[key])
+        _checks.positive("tolerance", node.tolerance)
+    return reach_cost(model, target, node.terminal, node.control, node.limits)
+
+
+def build_recording(cfg: DictConfig) -> dict[str, Any] | None:
+    """The arguments of the run's :class:`torch_mppi.recording.Recorder`, checked; None when it is off."""
+    node = cfg.recording
+    if not node.enabled:
+        return None
+    with keyed("recording", node.keys()):
+        _checks.at_least("best", node.best, 0)
+        _checks.at_least("random", node.random, 0)
+        _checks.at_least("max_points", node.max_points, 2)
+        _checks.at_least("trail_steps", node.trail_steps, 1)
+        _checks.at_least("send_every", node.send_every, 1)
+        _checks.one_of("plan", node.plan, ("mean", "rollout"))
+        if node.best + node.random < 1:
+            raise ValueError(
+                f"best={node.best} and random={node.random} draw no rollout: best + random >= 1 is required"
+            )
+    return {k: node[k] for k in ("best", "random", "max_points", "trail_steps", "plan", "send_every")}
+
+
+def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
+    """``N(0, std^2 I)`` or ``N(0, sigma)`` over the model's ``nu`` controls."""
+    node = cfg.noise
+    with keyed("noise", ("name",)):
+        _checks.one_of("name", node.name, ("gaussian",))
+    with keyed("noise", node.keys(), {"noise sigma": "sigma", "noise std": "std"}):
+        if node.sigma is not None:
+            rows = OmegaConf.to_container(node.sigma)
+            if len(rows) != model.nu or any(len(row) != model.nu for row in rows):
+                raise _error(
+                    f"noise.sigma={rows} is not accepted: a {model.nu} x {model.nu} covariance (a row and a column "
+                    f"per control {', '.join(model.control_names)}) is accepted"
+                )
+            sigma = torch.tensor(rows, dtype=model.dtype)
+            return GaussianNoise(model.nu, sigma=sigma, dtype=model.dtype, device=model.device)
+        if node.get("factor") is not None:
+            rows = OmegaConf.to_container(node.factor)
+            if len(rows) != model.nu or len({len(row) for row in rows}) != 1:
+                raise _error(
+                    f"noise.factor={rows} is not accepted: a {model.nu} x m matrix (a row per control "
+                    f"{', '.join(model.control_names)}) is accepted"
+                )
+            factor = torch.tensor(rows, dtype=model.dtype)
+            return GaussianNoise(model.nu, factor=factor, dtype=model.dtype, device=model.device)
+        return GaussianNoise(model.nu, std=node.std, dtype=model.dtype, device=model.device)
+
+
+def build_sim(cfg: DictConfig, model: ControlAffineSystem) -> tuple[ControlAffineSystem, torch.Tensor, dict]:
+    """The plant (the model with ``sim.mismatch``), the initial state and the arguments of ``simulate``."""
+    node = cfg.sim
+    with keyed("sim", node.keys()):
+        _checks.positive("duration", node.duration)
+        _checks.positive("dt", node.dt)
+        _checks.nonnegative("control_noise_std", node.control_noise_std)
+        _checks.nonnegative("process_noise_std", node.process_noise_std)
+        _checks.at_least("substeps", node.substeps, 1)
+        _checks.at_least("episodes", node.episodes, 1)
+        _checks.nonnegative("initial_state_std", node.initial_state_std)
+        if node.duration < node.dt:
+            raise ValueError(f"duration={node.duration} is not accepted: it must be >= sim.dt={node.dt}")
+    if node.initial_state is None:
+        x0 = model.hanging()
+    else:
+        values = list(node.initial_state)
+        if len(values) != model.nx or not all(math.isfinite(v) for v in values):
+            raise _error(
+                f"sim.initial_state={values} is not accepted: a list of {model.nx} finite numbers "
+                f"({', '.join(model.state_names)}) is accepted"
+            )
+        x0 = torch.tensor(values, dtype=model.dtype, device=model.device)
+    mm = node.mismatch
+    names = None if mm.names is None else list(mm.names)
+    generator = torch.Generator().manual_seed(node.seed)
+    batch = (node.episodes,) if node.episodes > 1 else ()
+    with keyed("sim.mismatch", mm.keys(), {"mismatch parameter ": "names="}):
+        plant = mismatched(model, mm.relative, names, mm.mode, batch_shape=batch, generator=generator)
+    if batch:
+        spread = torch.randn(*batch, model.nx, generator=generator, dtype=model.dtype).to(model.device)
+        x0 = x0.expand(*batch, model.nx) + node.initial_state_std * spread
+    kwargs = {
+        "duration": node.duration,
+        "dt": node.dt,
+        "control_noise_std": node.control_noise_std,
+        "process_noise_std": node.process_noise_std,
+        "substeps": node.substeps,
+        "seed": node.seed,
+    }
+    return plant, x0, kwargs
+
+
+def build_controller(cfg: DictConfig, model: ControlAffineSystem, cost: Cost, noise: GaussianNoise) -> MPPI:
+    """MPPI from ``controller.*``; its ``control_dt`` must be the loop's period ``sim.dt``."""
+    node = cfg.controller
+    with keyed("controller", ("name",)):
+        _checks.one_of("name", node.name, ("mppi",))
+    if not math.isclose(node.control_dt, cfg.sim.dt, rel_tol=1e-9):
+        raise _error(
+            f"controller.control_dt={node.control_dt} is not accepted: it must equal sim.dt={cfg.sim.dt} "
+            "(the plan is shifted by control_dt at every step of the loop)"
+        )
+    args = {k: node[k] for k in node.keys() if k != "name"}
+    with keyed("controller", node.keys()):
+        return MPPI(model, cost, noise, keep_states=False, **args)
+
+
+def build(cfg: DictConfig) -> Built:
+    """Check every value and construct the objects of one run, before any rollout.
+
+    Raises:
+        ConfigError: the first value that is not accepted, as one line naming its key.
+    """
+    refuse_unknown_keys(cfg)
+    device, dtype = resolve_device(cfg)
+    model = build_system(cfg, device, dtype)
+    cost = build_cost(cfg, model)
+    noise = build_noise(cfg, model)
+    plant, x0, sim = build_sim(cfg, model)
+    controller = build_controller(cfg, model, cost, noise)
+    recording = build_recording(cfg)
+    return Built(model, plant, cost, noise, controller, x0, sim, cfg.system.name, recording)
