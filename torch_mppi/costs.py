@@ -3,37 +3,83 @@
 A cost has a running part ``running(x, u)`` (``x (..., nx)``, ``u (..., nu)`` -> ``(...)``), integrated by the
 rollout over the horizon, and a terminal part ``terminal(x)`` (``(..., nx)`` -> ``(...)``). Each state term
 takes a ``stage``: ``"running"``, ``"terminal"`` or ``"both"``.
+
+Every cost is written once, on components (``running_of(x, u)`` and ``terminal_of(x)`` with ``x`` a
+:class:`~torch_mppi.systems.base.Components` and ``u`` a tuple of tensors of the batch shape, returning a
+tensor, or the float ``0.0`` for a part that is zero); ``running`` and ``terminal`` wrap them. A subclass may
+instead override ``running`` / ``terminal`` on tensors, and the component form falls back to them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import torch
 from torch import Tensor
 
 from torch_mppi._checks import one_of
 from torch_mppi.lqr import upright_lqr_value
-from torch_mppi.systems.base import ControlAffineSystem
+from torch_mppi.systems.base import Components, ControlAffineSystem, pair_forms
 
 STAGES = ("running", "terminal", "both")
+Value = Tensor | float  # a cost value on components: a tensor, or 0.0 for "nothing"
+
+
+def _batch(value: Value, shape: torch.Size, like: Tensor) -> Tensor:
+    if isinstance(value, Tensor):
+        return value.expand(torch.broadcast_shapes(value.shape, shape))
+    return torch.full(shape, float(value), dtype=like.dtype, device=like.device)
+
+
+def _add(a: Value, b: Value) -> Value:
+    if isinstance(a, float) and a == 0.0:
+        return b
+    if isinstance(b, float) and b == 0.0:
+        return a
+    return a + b
 
 
 class Cost:
     """Base class: zero running and terminal cost. Add costs with ``+``, scale them with ``w * cost``."""
 
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        pair_forms(cls, Cost, [("running", "running_of"), ("terminal", "terminal_of")])
+
     def running(self, x: Tensor, u: Tensor) -> Tensor:
         """Running cost ``q(x, u)``: ``(..., nx), (..., nu)`` -> ``(...)``."""
-        return x.new_zeros(torch.broadcast_shapes(x.shape[:-1], u.shape[:-1]))
+        value = self.running_of(Components.of(x), u.unbind(-1))
+        return _batch(value, torch.broadcast_shapes(x.shape[:-1], u.shape[:-1]), x)
 
     def terminal(self, x: Tensor) -> Tensor:
         """Terminal cost ``phi(x)``: ``(..., nx)`` -> ``(...)``."""
-        return x.new_zeros(x.shape[:-1])
+        return _batch(self.terminal_of(Components.of(x)), x.shape[:-1], x)
 
-    def __add__(self, other: "Cost") -> "Cost":
+    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
+        """:meth:`running` on components."""
+        return 0.0
+
+    def terminal_of(self, x: Components) -> Value:
+        """:meth:`terminal` on components."""
+        return 0.0
+
+    def _running_derived(self, running_of: Callable, x: Tensor, u: Tensor) -> Tensor:
+        value = running_of(Components.of(x), u.unbind(-1))
+        return _batch(value, torch.broadcast_shapes(x.shape[:-1], u.shape[:-1]), x)
+
+    def _terminal_derived(self, terminal_of: Callable, x: Tensor) -> Tensor:
+        return _batch(terminal_of(Components.of(x)), x.shape[:-1], x)
+
+    def _running_of_derived(self, running: Callable, x: Components, u: Sequence[Tensor]) -> Value:
+        return running(x.stack(), torch.stack(tuple(u), dim=-1))
+
+    def _terminal_of_derived(self, terminal: Callable, x: Components) -> Value:
+        return terminal(x.stack())
+
+    def __add__(self, other: Cost) -> Cost:
         return CostSum([self, other])
 
-    def __mul__(self, weight: float) -> "Cost":
+    def __mul__(self, weight: float) -> Cost:
         return Scaled(self, float(weight))
 
     __rmul__ = __mul__
@@ -47,11 +93,17 @@ class CostSum(Cost):
         for term in terms:
             self.terms.extend(term.terms if isinstance(term, CostSum) else [term])
 
-    def running(self, x: Tensor, u: Tensor) -> Tensor:
-        return sum(term.running(x, u) for term in self.terms)  # type: ignore[return-value]
+    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
+        total: Value = 0.0
+        for term in self.terms:
+            total = _add(total, term.running_of(x, u))
+        return total
 
-    def terminal(self, x: Tensor) -> Tensor:
-        return sum(term.terminal(x) for term in self.terms)  # type: ignore[return-value]
+    def terminal_of(self, x: Components) -> Value:
+        total: Value = 0.0
+        for term in self.terms:
+            total = _add(total, term.terminal_of(x))
+        return total
 
     def __repr__(self) -> str:
         return " + ".join(repr(t) for t in self.terms)
@@ -63,33 +115,51 @@ class Scaled(Cost):
     def __init__(self, cost: Cost, weight: float) -> None:
         self.cost, self.weight = cost, weight
 
-    def running(self, x: Tensor, u: Tensor) -> Tensor:
-        return self.weight * self.cost.running(x, u)
+    def _scale(self, value: Value) -> Value:
+        return value if self.weight == 1.0 else self.weight * value
 
-    def terminal(self, x: Tensor) -> Tensor:
-        return self.weight * self.cost.terminal(x)
+    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
+        return self._scale(self.cost.running_of(x, u))
+
+    def terminal_of(self, x: Components) -> Value:
+        return self._scale(self.cost.terminal_of(x))
 
     def __repr__(self) -> str:
         return f"{self.weight:g} * {self.cost!r}"
 
 
 class StateCost(Cost):
-    """A cost ``c(x)`` of the state alone, counted in the running part, the terminal part or both."""
+    """A cost ``c(x)`` of the state alone, counted in the running part, the terminal part or both.
+
+    Subclasses implement ``value_of(x)`` on components (or ``value(x)`` on tensors).
+    """
 
     def __init__(self, stage: str = "running") -> None:
         self.stage = one_of("stage", stage, STAGES)
 
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        pair_forms(cls, StateCost, [("value", "value_of")])
+
     def value(self, x: Tensor) -> Tensor:
-        raise NotImplementedError
+        """``c(x)``: ``(..., nx)`` -> ``(...)``."""
+        raise NotImplementedError(f"{type(self).__name__} implements neither value nor value_of")
 
-    def running(self, x: Tensor, u: Tensor) -> Tensor:
-        if self.stage == "terminal":
-            return super().running(x, u)
-        value = self.value(x)
-        return value.expand(torch.broadcast_shapes(value.shape, u.shape[:-1]))
+    def value_of(self, x: Components) -> Value:
+        """:meth:`value` on components."""
+        raise NotImplementedError(f"{type(self).__name__} implements neither value nor value_of")
 
-    def terminal(self, x: Tensor) -> Tensor:
-        return self.value(x) if self.stage != "running" else super().terminal(x)
+    def _value_derived(self, value_of: Callable, x: Tensor) -> Tensor:
+        return _batch(value_of(Components.of(x)), x.shape[:-1], x)
+
+    def _value_of_derived(self, value: Callable, x: Components) -> Value:
+        return value(x.stack())
+
+    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
+        return 0.0 if self.stage == "terminal" else self.value_of(x)
+
+    def terminal_of(self, x: Components) -> Value:
+        return 0.0 if self.stage == "running" else self.value_of(x)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(stage={self.stage!r})"
@@ -102,6 +172,18 @@ def _as_weight_matrix(weights: Tensor | Sequence[float], n: int, dtype: torch.dt
     if w.shape != (n, n):
         raise ValueError(f"weights have shape {tuple(w.shape)}: ({n},) or ({n}, {n}) is accepted")
     return w
+
+
+def quadratic_form(W: Tensor, v: Sequence[Tensor]) -> Value:
+    """``v^T W v`` on components, with the constant matrix ``W (n, n)`` unrolled (zero entries skipped)."""
+    w = W.tolist()
+    total: Value = 0.0
+    for i in range(len(v)):
+        for j in range(i, len(v)):
+            weight = w[i][i] if i == j else w[i][j] + w[j][i]
+            if weight != 0.0:
+                total = _add(total, weight * (v[i] * v[j]))
+    return total
 
 
 class QuadraticState(StateCost):
@@ -121,10 +203,10 @@ class QuadraticState(StateCost):
         self.system = system
         self.Q = _as_weight_matrix(weights, system.nx, system.dtype, system.device)
         self.goal = system.upright() if goal is None else torch.as_tensor(goal, dtype=system.dtype)
+        self._goal = self.goal.tolist() if self.goal.ndim == 1 else self.goal.unbind(-1)
 
-    def value(self, x: Tensor) -> Tensor:
-        e = self.system.state_error(x, self.goal)
-        return torch.einsum("...i,ij,...j->...", e, self.Q, e)
+    def value_of(self, x: Components) -> Value:
+        return quadratic_form(self.Q, self.system.state_error_of(x, self._goal))
 
 
 class CappedQuadratic(QuadraticState):
@@ -137,8 +219,9 @@ class CappedQuadratic(QuadraticState):
         super().__init__(system, weights, goal, stage)
         self.cap = float(cap)
 
-    def value(self, x: Tensor) -> Tensor:
-        return torch.clamp(super().value(x), max=self.cap)
+    def value_of(self, x: Components) -> Value:
+        value = super().value_of(x)
+        return torch.clamp(value, max=self.cap) if isinstance(value, Tensor) else min(value, self.cap)
 
 
 class ControlQuadratic(Cost):
@@ -149,9 +232,8 @@ class ControlQuadratic(Cost):
         w = torch.as_tensor(weights, dtype=dtype, device=device)
         self.R = _as_weight_matrix(w.expand(nu) if w.ndim == 0 else w, nu, dtype, device)
 
-    def running(self, x: Tensor, u: Tensor) -> Tensor:
-        value = 0.5 * torch.einsum("...i,ij,...j->...", u, self.R, u)
-        return value.expand(torch.broadcast_shapes(value.shape, x.shape[:-1]))
+    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
+        return quadratic_form(0.5 * self.R, u)
 
 
 class EnergyError(StateCost):
@@ -163,8 +245,9 @@ class EnergyError(StateCost):
         self.target = float(system.energy(system.upright()))
         self.scale = abs(self.target) if self.target != 0 else 1.0
 
-    def value(self, x: Tensor) -> Tensor:
-        return ((self.system.energy(x) - self.target) / self.scale) ** 2
+    def value_of(self, x: Components) -> Value:
+        error = self.system.energy_of(x) - self.target
+        return (error * error) * (1.0 / self.scale**2)
 
 
 class TipDistance(StateCost):
@@ -174,9 +257,12 @@ class TipDistance(StateCost):
         super().__init__(stage)
         self.system = system
         self.target = system.tip(system.upright()) if target is None else torch.as_tensor(target, dtype=system.dtype)
+        self._target = self.target.tolist() if self.target.ndim == 1 else self.target.unbind(-1)
 
-    def value(self, x: Tensor) -> Tensor:
-        return ((self.system.tip(x) - self.target) ** 2).sum(-1)
+    def value_of(self, x: Components) -> Value:
+        tx, ty = self.system.tip_of(x)
+        dx, dy = tx - self._target[0], ty - self._target[1]
+        return dx * dx + dy * dy
 
 
 def swingup_cost(

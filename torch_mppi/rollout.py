@@ -1,7 +1,9 @@
 """The hot loop: K control sequences through T model steps, as one batch, accumulating the cost.
 
 The loop over the horizon is the only Python loop; every sample (and every episode in front of the samples)
-advances together.
+advances together. :func:`rollout_of` is the loop itself, on components whose inner (contiguous) dimension
+is the sample, as the controller's command (eager or compiled in chunks) runs it; :func:`rollout` is the same
+on the tensor layout ``(..., K, T, nu)``.
 """
 
 from __future__ import annotations
@@ -11,9 +13,9 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from torch_mppi.costs import Cost
-from torch_mppi.integrators import Integrator
-from torch_mppi.systems.base import ControlAffineSystem
+from torch_mppi.costs import Cost, Value
+from torch_mppi.integrators import INTEGRATORS, STEPS, Integrator, Step, get_step
+from torch_mppi.systems.base import Components, ControlAffineSystem
 
 
 @dataclass
@@ -28,9 +30,65 @@ class Rollout:
     states: Tensor | None = None
 
 
+def accumulate(total: Tensor, value: Value, weight: float) -> Tensor:
+    """``total + weight * value`` (``value`` may be the float 0.0)."""
+    if isinstance(value, Tensor):
+        return torch.add(total, value, alpha=weight)
+    return total + weight * value if value != 0.0 else total
+
+
+def rollout_of(
+    system: ControlAffineSystem,
+    step: Step,
+    x: Components,
+    controls: Tensor,
+    cost: Cost,
+    dt: float,
+    total: Tensor,
+    states: list[Components] | None = None,
+    state_noise: Tensor | None = None,
+) -> tuple[Components, Tensor]:
+    """Advance ``x`` through ``controls (T, nu, *batch)`` and add the running cost to ``total (*batch)``.
+
+    Each component of ``x`` has the batch shape (samples last). The running cost is charged on the state each
+    control leads to, ``q(x_{t+1}, u_t) dt``. ``state_noise (T, nx, *batch)``, if given, is added after each
+    step. Every state reached is appended to ``states`` when it is a list. Returns the last state and total.
+    """
+    for t in range(controls.shape[0]):
+        u = controls[t].unbind(0)
+        x = step(system, x, u, dt)
+        if state_noise is not None:
+            x = Components(xi + wi for xi, wi in zip(x, state_noise[t].unbind(0)))
+        total = accumulate(total, cost.running_of(x, u), dt)
+        if states is not None:
+            states.append(x)
+    return x, total
+
+
+def finite_or_inf(total: Tensor) -> Tensor:
+    """``total`` with every non-finite entry replaced by ``+inf``."""
+    return torch.where(torch.isfinite(total), total, torch.full_like(total, float("inf")))
+
+
+def as_step(step: Integrator | Step | str) -> Step:
+    """The component form of an integrator given by name, as a known integrator, or as any tensor integrator."""
+    if isinstance(step, str):
+        return get_step(step)
+    for name, known in INTEGRATORS.items():
+        if step is known:
+            return get_step(name)
+    if step in STEPS.values():
+        return step  # type: ignore[return-value]
+
+    def on_components(system: ControlAffineSystem, x: Components, u, dt: float) -> Components:
+        return Components.of(step(system, x.stack(), torch.stack(tuple(u), dim=-1), dt))
+
+    return on_components
+
+
 def rollout(
     system: ControlAffineSystem,
-    step: Integrator,
+    step: Integrator | str,
     x0: Tensor,
     controls: Tensor,
     cost: Cost,
@@ -40,22 +98,20 @@ def rollout(
 ) -> Rollout:
     """Roll ``controls (..., K, T, nu)`` out from ``x0 (..., nx)`` through ``step`` at ``dt``.
 
-    The running cost is charged on the state each control leads to, ``q(x_{t+1}, u_t) dt`` for
-    ``t = 0 .. T-1``, then ``phi(x_T)``. ``state_noise (..., K, T, nx)``, if given, is added after each step
-    (the ``B(x) dw`` term, already scaled). Samples whose state or cost are not finite get ``S = +inf``.
+    ``step`` is an integrator or its name. The running cost is charged on the state each control leads to,
+    ``q(x_{t+1}, u_t) dt`` for ``t = 0 .. T-1``, then ``phi(x_T)``. ``state_noise (..., K, T, nx)``, if given,
+    is added after each step (the ``B(x) dw`` term, already scaled). Samples whose state or cost are not
+    finite get ``S = +inf``.
     """
-    x = x0.unsqueeze(-2).expand(controls.shape[:-2] + x0.shape[-1:])
-    horizon = controls.shape[-2]
-    total = x.new_zeros(x.shape[:-1])
-    states = [x] if keep_states else None
-    for t in range(horizon):
-        u = controls[..., t, :]
-        x = step(system, x, u, dt)
-        if state_noise is not None:
-            x = x + state_noise[..., t, :]
-        total = total + cost.running(x, u) * dt
-        if states is not None:
-            states.append(x)
-    total = total + cost.terminal(x)
-    total = torch.where(torch.isfinite(total), total, torch.full_like(total, float("inf")))
-    return Rollout(cost=total, states=torch.stack(states, dim=-2) if states is not None else None)
+    step_of = as_step(step)
+    batch = controls.shape[:-2]
+    x = Components(c.unsqueeze(-1).expand(batch) for c in x0.unbind(-1))
+    first = x
+    layout = (controls.ndim - 2, controls.ndim - 1, *range(controls.ndim - 2))  # (T, nu, ..., K)
+    noise = None if state_noise is None else state_noise.permute(layout)
+    states: list[Components] | None = [x] if keep_states else None
+    total = x0.new_zeros(batch)
+    x, total = rollout_of(system, step_of, first, controls.permute(layout), cost, dt, total, states, noise)
+    total = accumulate(total, cost.terminal_of(x), 1.0)
+    kept = None if states is None else torch.stack([torch.stack(tuple(s), dim=-1) for s in states], dim=-2)
+    return Rollout(cost=finite_or_inf(total), states=kept)

@@ -3,6 +3,11 @@
 A variant implements two methods (after hydrax's design): :meth:`SamplingController.perturb`, which draws
 the perturbations of the plan's knots, and :meth:`SamplingController.update`, which turns the rolled-out
 costs into a new plan. Everything else (receding horizon, bounds, diagnostics) lives here once.
+
+One command runs in three stages of plain tensor code: :meth:`~SamplingController.sample` (noise, clamping,
+the controls laid out ``(T, nu, ..., K)``), :meth:`~SamplingController.advance` (the rollout, on components
+whose inner dimension is the sample) and :meth:`~SamplingController.finish` (terminal cost, update, shift).
+With ``compile=True`` :mod:`torch_mppi.compiled` compiles each stage, the rollout in chunks of steps.
 """
 
 from __future__ import annotations
@@ -14,11 +19,12 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
+from torch_mppi.compiled import CommandEngine
 from torch_mppi.costs import Cost
-from torch_mppi.integrators import get_integrator
+from torch_mppi.integrators import get_integrator, get_step
 from torch_mppi.noise import GaussianNoise
-from torch_mppi.rollout import rollout
-from torch_mppi.systems.base import ControlAffineSystem
+from torch_mppi.rollout import accumulate, finite_or_inf, rollout_of
+from torch_mppi.systems.base import Components, ControlAffineSystem
 
 
 @dataclass
@@ -76,6 +82,10 @@ class SamplingController:
         keep_nominal, keep_zero: make sample 0 the current plan and sample 1 the zero control.
         keep_states: keep the sampled state trajectories (for recording) in :attr:`last_samples`.
         seed: seed of the controller's own ``torch.Generator``.
+        compile: run the command compiled by TorchInductor (:mod:`torch_mppi.compiled`): the same numbers as
+            the eager command, much faster for many samples. Where compiling fails, a warning is given once
+            and the command runs eagerly. Time spent compiling is in :attr:`compile_seconds`.
+        compile_chunk: model steps per compiled piece of the rollout (default: chosen from the integrator).
     """
 
     def __init__(
@@ -97,6 +107,8 @@ class SamplingController:
         keep_zero: bool = True,
         keep_states: bool = False,
         seed: int = 0,
+        compile: bool = False,
+        compile_chunk: int | None = None,
     ) -> None:
         self.num_samples = _checks.at_least("num_samples", num_samples, 1)
         self.horizon = _checks.at_least("horizon", horizon, 1)
@@ -109,11 +121,15 @@ class SamplingController:
         self.substeps = _checks.at_least("substeps", substeps, 1)
         self.interpolation = _checks.one_of("interpolation", interpolation, ("hold", "linear"))
         self.integrator = get_integrator(integrator)
+        self.integrator_name, self.step_of = integrator, get_step(integrator)
         if noise.nu != model.nu:
             raise ValueError(f"noise has nu={noise.nu}: the model's nu={model.nu} is required")
         self.model, self.cost = model, cost
         self.noise = noise.to(device=model.device, dtype=model.dtype)
-        as_t = lambda v, d: d if v is None else torch.as_tensor(v, dtype=model.dtype, device=model.device).expand(model.nu)  # noqa: E731
+
+        def as_t(v, default):
+            return default if v is None else torch.as_tensor(v, dtype=model.dtype, device=model.device).expand(model.nu)
+
         self.u_min, self.u_max = as_t(u_min, model.u_min), as_t(u_max, model.u_max)
         _checks.bounds("u_min", self.u_min, "u_max", self.u_max)
         self.u_init = float(u_init)
@@ -125,6 +141,19 @@ class SamplingController:
         self.plan: Tensor | None = None
         self.last_samples: Samples | None = None
         self.kept_plan_count = 0
+        if compile_chunk is not None:
+            _checks.at_least("compile_chunk", compile_chunk, 1)
+        self.engine = CommandEngine(self, compile=bool(compile), chunk=compile_chunk)
+
+    @property
+    def compile_seconds(self) -> float:
+        """Seconds spent compiling the command so far (0 when running eagerly)."""
+        return self.engine.compile_seconds
+
+    @property
+    def compiled(self) -> bool:
+        """Whether commands run compiled (``compile=True`` and compiling succeeded)."""
+        return self.engine.active
 
     # -- the plan ---------------------------------------------------------------------------------
     def _interpolation_matrix(self) -> Tensor:
@@ -161,11 +190,15 @@ class SamplingController:
         self.plan = torch.clamp(plan.expand(shape).clone(), self.u_min, self.u_max)
         self.kept_plan_count = 0
 
+    def shifted(self, plan: Tensor) -> Tensor:
+        """``plan`` advanced by ``control_dt`` (the warm start of the next command)."""
+        tail = torch.full_like(plan[..., :1, :], self.u_init)
+        return torch.einsum("nm,...mu->...nu", self.shift_matrix, torch.cat((plan, tail), dim=-2))
+
     def shift(self) -> None:
-        """Advance the plan by ``control_dt`` (the warm start of the next command)."""
+        """Advance the plan by ``control_dt``."""
         assert self.plan is not None
-        tail = torch.full_like(self.plan[..., :1, :], self.u_init)
-        self.plan = torch.einsum("nm,...mu->...nu", self.shift_matrix, torch.cat((self.plan, tail), dim=-2))
+        self.plan = self.shifted(self.plan)
 
     def knots_to_controls(self, knots: Tensor) -> Tensor:
         """Controls at every model step, ``(..., N, nu)`` -> ``(..., N * substeps, nu)``."""
@@ -174,30 +207,77 @@ class SamplingController:
         return torch.einsum("tn,...nu->...tu", self.knot_to_step, knots)
 
     # -- one command ------------------------------------------------------------------------------
-    def perturb(self, plan: Tensor) -> Tensor:
-        """Perturbations of the knots, ``(..., K, N, nu)``, before clamping."""
+    def noise_shape(self, plan: Tensor) -> tuple[int, ...]:
+        """The shape ``(..., K, N)`` of one command's perturbations (before the control dimension)."""
+        return (*plan.shape[:-2], self.num_samples, self.horizon)
+
+    def draw(self, plan: Tensor) -> Tensor:
+        """What one command takes from the controller's generator, drawn eagerly (never compiled)."""
+        return self.noise.draw(self.noise_shape(plan), self.generator)
+
+    def perturb(self, plan: Tensor, drawn: Tensor | None = None) -> Tensor:
+        """Perturbations of the knots, ``(..., K, N, nu)``, before clamping, from :meth:`draw`'s ``drawn``."""
         raise NotImplementedError
 
     def update(self, plan: Tensor, samples: Samples) -> tuple[Tensor, dict[str, Tensor]]:
         """The new plan from the samples, and this variant's diagnostics."""
         raise NotImplementedError
 
-    def sample_and_rollout(self, x: Tensor) -> Samples:
-        """Perturb the plan, clamp, and roll all samples out from ``x``."""
-        assert self.plan is not None
-        plan = self.plan.unsqueeze(-3)
-        eps = self.perturb(self.plan)
+    def sample(self, plan: Tensor, drawn: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """Stage 1: perturb and clamp the knots. Returns ``knots``, ``eps`` (both ``(..., K, N, nu)``), the
+        clamped share ``(...)`` and the controls at every model step laid out ``(T, nu, ..., K)``."""
+        eps = self.perturb(plan, drawn)
         if self.keep_nominal:
             eps[..., 0, :, :] = 0.0
         if self.keep_zero and self.num_samples > 1:
-            eps[..., 1, :, :] = -self.plan
-        wanted = plan + eps
+            eps[..., 1, :, :] = -plan
+        wanted = plan.unsqueeze(-3) + eps
         knots = torch.clamp(wanted, self.u_min, self.u_max)
         clamped = (knots != wanted).to(knots.dtype).mean(dim=(-3, -2, -1))
-        result = rollout(
-            self.model, self.integrator, x, self.knots_to_controls(knots), self.cost, self.step_dt, self.keep_states
+        controls = self.knots_to_controls(knots)  # (..., K, T, nu)
+        layout = (controls.ndim - 2, controls.ndim - 1, *range(controls.ndim - 2))
+        return knots, knots - plan.unsqueeze(-3), clamped, controls.permute(layout).contiguous()
+
+    def start(self, x: Tensor) -> Components:
+        """The rollouts' initial state: ``x (..., nx)`` as components of shape ``(..., K)``."""
+        return Components(c.unsqueeze(-1).expand(*x.shape[:-1], self.num_samples) for c in x.unbind(-1))
+
+    def advance(
+        self, x: Components, total: Tensor, controls: Tensor, states: list[Components] | None = None
+    ) -> tuple[Components, Tensor]:
+        """Stage 2: the rollout through ``controls (T', nu, ..., K)``, adding the running cost to ``total``."""
+        return rollout_of(self.model, self.step_of, x, controls, self.cost, self.step_dt, total, states)
+
+    def finish(
+        self, x: Components, total: Tensor, plan: Tensor, knots: Tensor, eps: Tensor, clamped: Tensor
+    ) -> tuple[Tensor, Tensor, Tensor, dict[str, Tensor]]:
+        """Stage 3: terminal cost, update, bounds and shift. Returns the costs ``(..., K)``, the next plan
+        (shifted), the control to apply ``(..., nu)`` and the variant's diagnostics."""
+        cost = finite_or_inf(accumulate(total, self.cost.terminal_of(x), 1.0))
+        samples = Samples(knots=knots, eps=eps, cost=cost, states=None, clamped=clamped)
+        new_plan, info = self.update(plan, samples)
+        new_plan = torch.clamp(new_plan, self.u_min, self.u_max)
+        return cost, self.shifted(new_plan), new_plan[..., 0, :], info
+
+    def compile_key(self) -> tuple:
+        """What the compiled stages depend on besides shapes: they are rebuilt when any of it changes."""
+        return (
+            self.model, self.model.params, self.cost, self.noise, self.num_samples, self.horizon, self.dt,
+            self.control_dt, self.substeps, self.interpolation, self.integrator_name, self.u_min, self.u_max,
+            self.u_init, self.keep_nominal, self.keep_zero, self.keep_states,
         )
-        return Samples(knots=knots, eps=knots - plan, cost=result.cost, states=result.states, clamped=clamped)
+
+    def sample_and_rollout(self, x: Tensor) -> Samples:
+        """Perturb the plan, clamp, and roll all samples out from ``x`` (eagerly; the plan is unchanged)."""
+        if self.plan is None or self.plan.shape[:-2] != x.shape[:-1]:
+            self.reset(tuple(x.shape[:-1]))
+        knots, eps, clamped, controls = self.sample(self.plan, self.draw(self.plan))
+        x0 = self.start(x)
+        states = [x0] if self.keep_states else None
+        end, total = self.advance(x0, x.new_zeros(x0[0].shape), controls, states)
+        cost = finite_or_inf(accumulate(total, self.cost.terminal_of(end), 1.0))
+        kept = None if states is None else torch.stack([s.stack() for s in states], dim=-2)
+        return Samples(knots=knots, eps=eps, cost=cost, states=kept, clamped=clamped)
 
     def command(self, x: Tensor) -> tuple[Tensor, Diagnostics]:
         """The control to apply now, ``(..., nu)``, for the state ``x (..., nx)``, and its diagnostics.
@@ -210,12 +290,11 @@ class SamplingController:
             raise ValueError(f"x has dtype {x.dtype}: the model's dtype {self.model.dtype} is required")
         if self.plan is None or self.plan.shape[:-2] != x.shape[:-1]:
             self.reset(tuple(x.shape[:-1]))
-        samples = self.sample_and_rollout(x)
-        new_plan, info = self.update(self.plan, samples)
-        kept = info["kept_plan"]
-        self.kept_plan_count += int(kept.sum())
-        self.plan = torch.clamp(new_plan, self.u_min, self.u_max)
-        u = self.plan[..., 0, :].clone()
-        self.last_samples = samples
-        self.shift()
-        return u, Diagnostics(clamped=samples.clamped, wall_time=time.perf_counter() - start, **info)
+        with torch.no_grad():
+            run = self.engine.run(x, self.plan, self.draw(self.plan))
+        self.kept_plan_count += int(run.info["kept_plan"].sum())
+        self.plan = run.plan
+        self.last_samples = Samples(
+            knots=run.knots, eps=run.eps, cost=run.cost, states=run.states, clamped=run.clamped
+        )
+        return run.u, Diagnostics(clamped=run.clamped, wall_time=time.perf_counter() - start, **run.info)

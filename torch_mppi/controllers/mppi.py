@@ -14,7 +14,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
-from torch_mppi.controllers.base import SamplingController, Samples
+from torch_mppi.controllers.base import Samples, SamplingController
 
 
 def mppi_weights(cost: Tensor, temperature: Tensor | float) -> Tensor:
@@ -81,9 +81,12 @@ class MPPI(SamplingController):
         self.information_cost = information_cost
         super().__init__(*args, **kwargs)
 
-    def perturb(self, plan: Tensor) -> Tensor:
-        shape = (*plan.shape[:-2], self.num_samples, self.horizon)
-        return self.noise.sample(shape, self.generator)
+    def perturb(self, plan: Tensor, drawn: Tensor | None = None) -> Tensor:
+        shape = self.noise_shape(plan)
+        return self.noise.transform(shape, self.noise.draw(shape, self.generator) if drawn is None else drawn)
+
+    def compile_key(self) -> tuple:
+        return (*super().compile_key(), self.lambda_, self.temperature, self.information_cost)
 
     def temperature_of(self, cost: Tensor) -> Tensor:
         """The lambda of this command, ``(...)``."""

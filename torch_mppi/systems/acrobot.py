@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import torch
 from torch import Tensor
 
-from torch_mppi.systems.base import TwoDofMechanism
+from torch_mppi.systems.base import Components, Scalar, TwoDofMechanism
 
 
 class Acrobot(TwoDofMechanism):
@@ -39,48 +40,75 @@ class Acrobot(TwoDofMechanism):
         self.control_names = ("tau_elbow",) if actuated == "elbow" else ("tau_shoulder", "tau_elbow")
         super().__init__(**kwargs)
 
+    def derive(self, m1, m2, l1, l2, lc1, lc2, I1, I2, g):
+        return {
+            "l1": l1,
+            "l2": l2,
+            "I2": I2,
+            "M11_0": I1 + I2 + m2 * l1**2,  # M11 = M11_0 + 2 b cos q2
+            "b": m2 * l1 * lc2,  # the coupling m2 l1 lc2 of M and C
+            "g1": (m1 * lc1 + m2 * l1) * g,  # tau_g1 = -g1 sin q1 - g12 sin(q1 + q2)
+            "g12": m2 * lc2 * g,  # tau_g2 = -g12 sin(q1 + q2)
+        }
+
+    @staticmethod
+    def _q12(x: Components) -> Tensor:
+        return x.cached("q1+q2", lambda: x[0] + x[2])
+
+    def _sin12(self, x: Components) -> Tensor:
+        return x.cached("sin(q1+q2)", lambda: torch.sin(self._q12(x)))
+
+    def _cos12(self, x: Components) -> Tensor:
+        return x.cached("cos(q1+q2)", lambda: torch.cos(self._q12(x)))
+
+    def mass_matrix_of(self, x: Components) -> tuple[Scalar, Scalar, Scalar, Scalar]:
+        """Entries ``(M11, M12, M21, M22)`` of ``M(q)``, computed once per state."""
+
+        def compute():
+            c, c2 = self.coefficients(), x.cos(2)
+            m12 = c["I2"] + c["b"] * c2  # I2 + m2 l1 lc2 c2
+            m11 = c["M11_0"] + (2 * c["b"]) * c2  # I1 + I2 + m2 l1^2 + 2 m2 l1 lc2 c2
+            return m11, m12, m12, c["I2"]
+
+        return x.cached(("mass_matrix", self), compute)
+
     def mass_matrix(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """Entries ``(M11, M12, M21, M22)`` of ``M(q)``."""
-        m2, l1, lc2, I1, I2 = self.m2, self.l1, self.lc2, self.I1, self.I2
-        c2 = torch.cos(x[..., 2])
-        m12 = I2 + m2 * l1 * lc2 * c2
-        m11 = I1 + I2 + m2 * l1**2 + 2 * m2 * l1 * lc2 * c2
-        return m11, m12, m12, I2.expand_as(c2)
+        """Entries ``(M11, M12, M21, M22)`` of ``M(q)`` for ``x (..., nx)``."""
+        entries = self.mass_matrix_of(Components.of(x))
+        return tuple(torch.as_tensor(m, dtype=x.dtype, device=x.device).expand(x.shape[:-1]) for m in entries)
 
-    def lhs(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        return self.mass_matrix(x)
+    def lhs(self, x: Components) -> tuple[Scalar, Scalar, Scalar, Scalar]:
+        return self.mass_matrix_of(x)
 
-    def rhs(self, x: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
-        m1, m2, l1, lc1, lc2, g = self.m1, self.m2, self.l1, self.lc1, self.lc2, self.g
-        q1, q1dot, q2, q2dot = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
-        s1, s2, s12 = torch.sin(q1), torch.sin(q2), torch.sin(q1 + q2)
-        h = m2 * l1 * lc2 * s2
-        coriolis1 = -2 * h * q2dot * q1dot - h * q2dot * q2dot  # (C qdot)_1
+    def rhs(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
+        c = self.coefficients()
+        q1dot, q2dot = x[1], x[3]
+        h = c["b"] * x.sin(2)  # m2 l1 lc2 s2
+        minus_coriolis1 = h * q2dot * (2 * q1dot + q2dot)  # -(C qdot)_1 = 2 h q2dot q1dot + h q2dot^2
         coriolis2 = h * q1dot * q1dot  # (C qdot)_2
-        gravity1 = -m1 * g * lc1 * s1 - m2 * g * (l1 * s1 + lc2 * s12)
-        gravity2 = -m2 * g * lc2 * s12
-        if self.actuated == "elbow":
-            tau1, tau2 = torch.zeros_like(u[..., 0]), u[..., 0]
-        else:
-            tau1, tau2 = u[..., 0], u[..., 1]
-        return gravity1 - coriolis1 + tau1, gravity2 - coriolis2 + tau2
+        gravity2 = -c["g12"] * self._sin12(x)  # -m2 g lc2 s12
+        gravity1 = -c["g1"] * x.sin(0) + gravity2  # -m1 g lc1 s1 - m2 g (l1 s1 + lc2 s12)
+        b1 = gravity1 + minus_coriolis1
+        if self.actuated == "both":
+            b1 = b1 + u[0]
+        return b1, gravity2 - coriolis2 + u[-1]
 
     def elbow(self, x: Tensor) -> Tensor:
         """Position of the elbow, ``(..., nx)`` -> ``(..., 2)``."""
         q1 = x[..., 0]
         return torch.stack((self.l1 * torch.sin(q1), -self.l1 * torch.cos(q1)), dim=-1)
 
-    def tip(self, x: Tensor) -> Tensor:
-        q12 = x[..., 0] + x[..., 2]
-        link2 = torch.stack((self.l2 * torch.sin(q12), -self.l2 * torch.cos(q12)), dim=-1)
-        return self.elbow(x) + link2
+    def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
+        c = self.coefficients()
+        l1, l2 = c["l1"], c["l2"]
+        return l1 * x.sin(0) + l2 * self._sin12(x), -l1 * x.cos(0) - l2 * self._cos12(x)
 
-    def energy(self, x: Tensor) -> Tensor:
-        m11, m12, _, m22 = self.mass_matrix(x)
-        q1, q1dot, q2, q2dot = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
-        kinetic = 0.5 * (m11 * q1dot**2 + 2 * m12 * q1dot * q2dot + m22 * q2dot**2)
-        m1, m2, l1, lc1, lc2, g = self.m1, self.m2, self.l1, self.lc1, self.lc2, self.g
-        potential = -m1 * g * lc1 * torch.cos(q1) - m2 * g * (l1 * torch.cos(q1) + lc2 * torch.cos(q1 + q2))
+    def energy_of(self, x: Components) -> Tensor:
+        c = self.coefficients()
+        m11, m12, _, m22 = self.mass_matrix_of(x)
+        q1dot, q2dot = x[1], x[3]
+        kinetic = 0.5 * q1dot * (m11 * q1dot + (2 * m12) * q2dot) + (0.5 * m22) * (q2dot * q2dot)  # qdot^T M qdot / 2
+        potential = -c["g1"] * x.cos(0) - c["g12"] * self._cos12(x)  # -m1 g lc1 c1 - m2 g (l1 c1 + lc2 c12)
         return kinetic + potential
 
     def actuated_velocity(self, x: Tensor) -> Tensor:

@@ -10,17 +10,95 @@ from __future__ import annotations
 
 import copy
 import math
-from typing import ClassVar
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, ClassVar
 
 import torch
 from torch import Tensor
+
+Scalar = float | Tensor  # a parameter or coefficient: a Python float, or a tensor with batch dimensions
+
+
+class Components(tuple):
+    """The components ``(x_0, ..., x_{n-1})`` of a batch of states, each a tensor of the batch shape.
+
+    The physics is written on components: the fast rollout keeps every component as its own tensor whose inner
+    (contiguous) dimension is the sample, and :meth:`cached` lets the costs and the dynamics evaluated at the
+    same state share intermediate terms (sines, the mass matrix) instead of computing them twice.
+    """
+
+    def __new__(cls, parts: Iterable[Tensor]) -> Components:
+        self = super().__new__(cls, parts)
+        self.memo: dict[Any, Any] = {}
+        return self
+
+    @classmethod
+    def of(cls, x: Tensor) -> Components:
+        """The components of ``x (..., n)``."""
+        return cls(x.unbind(-1))
+
+    def stack(self) -> Tensor:
+        """Back to one tensor ``(..., n)``."""
+        return torch.stack(tuple(self), dim=-1)
+
+    def cached(self, key: Any, compute: Callable[[], Any]) -> Any:
+        """``compute()`` once per state: the value is kept under ``key`` for every later caller."""
+        memo = self.memo
+        if key not in memo:
+            memo[key] = compute()
+        return memo[key]
+
+    def sin(self, i: int) -> Tensor:
+        return self.cached(("sin", i), lambda: torch.sin(self[i]))
+
+    def cos(self, i: int) -> Tensor:
+        return self.cached(("cos", i), lambda: torch.cos(self[i]))
+
+
+def as_components(x: Tensor | Sequence[Tensor]) -> Components:
+    """``x`` as :class:`Components` (a tensor ``(..., n)`` is split along its last dimension)."""
+    if isinstance(x, Components):
+        return x
+    return Components.of(x) if isinstance(x, Tensor) else Components(x)
+
+
+def pair_forms(cls: type, base: type, pairs: Sequence[tuple[str, str]]) -> None:
+    """Make the most derived of two forms of a method win (``__init_subclass__`` helper).
+
+    For each ``(tensor_form, component_form)`` pair: a class that defines one form and not the other gets the
+    other derived from the one it defines (``base`` holds the derivations as ``_<name>_derived(self, source,
+    *args)``, ``source`` the bound method to derive from).
+    """
+    own = cls.__dict__
+
+    def derive(name: str, source: Callable) -> Callable:
+        derived = getattr(base, f"_{name}_derived")
+
+        def method(self, *args):
+            return derived(self, source.__get__(self), *args)
+
+        method.__name__, method.__doc__ = name, getattr(base, name).__doc__
+        return method
+
+    for a, b in pairs:
+        if a in own and b not in own:
+            setattr(cls, b, derive(b, own[a]))
+        elif b in own and a not in own:
+            setattr(cls, a, derive(a, own[b]))
+
+
+def wrap_angle(e: Tensor) -> Tensor:
+    """``e`` wrapped to ``[-pi, pi)``."""
+    return torch.remainder(e + math.pi, 2 * math.pi) - math.pi
 
 
 class ControlAffineSystem:
     """Base class of the systems: ``xdot = f(x) + G(x) u``, noise entering through ``B(x)``.
 
-    Subclasses set the class attributes, list their physical parameters in ``defaults`` and implement
-    :meth:`dynamics`; ``f`` and ``G`` are derived from it (the dynamics are affine in ``u``).
+    Subclasses set the class attributes, list their physical parameters in ``defaults`` and implement the
+    dynamics once, either on components (:meth:`derivative`, what the fast rollout calls) or on tensors
+    (:meth:`dynamics`); each is derived from the other, and ``f`` and ``G`` from them (the dynamics are affine
+    in ``u``). Derived constants of the parameters are computed once in :meth:`coefficients`.
     """
 
     nx: ClassVar[int]
@@ -52,14 +130,17 @@ class ControlAffineSystem:
         self.params: dict[str, Tensor] = {}
         for name, default in self.defaults.items():
             value = torch.as_tensor(params.get(name, default), dtype=dtype, device=device)
-            if not bool(torch.isfinite(value).all()) or bool((value < 0).any()) or (name not in self.may_be_zero and bool((value == 0).any())):
+            zero = name not in self.may_be_zero and bool((value == 0).any())
+            if not bool(torch.isfinite(value).all()) or bool((value < 0).any()) or zero:
                 raise ValueError(
                     f"{type(self).__name__} parameter {name}={value.tolist()}: a finite value > 0 is accepted"
                 )
             self.params[name] = value
         u_max = self.default_u_max if u_max is None else u_max
         u_max_t = torch.as_tensor(u_max, dtype=dtype, device=device).expand(self.nu).clone()
-        u_min_t = -u_max_t if u_min is None else torch.as_tensor(u_min, dtype=dtype, device=device).expand(self.nu).clone()
+        u_min_t = (
+            -u_max_t if u_min is None else torch.as_tensor(u_min, dtype=dtype, device=device).expand(self.nu).clone()
+        )
         if not bool(torch.all(u_min_t < u_max_t)):
             raise ValueError(f"u_min={u_min_t.tolist()} and u_max={u_max_t.tolist()}: u_min < u_max is required")
         self.u_min, self.u_max = u_min_t, u_max_t
@@ -71,6 +152,22 @@ class ControlAffineSystem:
             return params[name]
         raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
 
+    def coefficients(self) -> dict[str, Scalar]:
+        """Constants derived from the parameters (Python floats where a parameter is a scalar), computed once.
+
+        Parameters must not be changed in place; :meth:`replace` gives a copy with new ones.
+        """
+        cache = self.__dict__.get("_coefficients")
+        if cache is None or cache[0] is not self.params:
+            values = {k: float(v) if v.ndim == 0 else v for k, v in self.params.items()}
+            cache = (self.params, self.derive(**values))
+            self.__dict__["_coefficients"] = cache
+        return cache[1]
+
+    def derive(self, **params: Scalar) -> dict[str, Scalar]:
+        """The derived constants of :meth:`coefficients` from the parameters (floats or tensors)."""
+        return dict(params)
+
     @property
     def dtype(self) -> torch.dtype:
         return self.u_max.dtype
@@ -79,7 +176,7 @@ class ControlAffineSystem:
     def device(self) -> torch.device:
         return self.u_max.device
 
-    def replace(self, **params: float | Tensor) -> "ControlAffineSystem":
+    def replace(self, **params: float | Tensor) -> ControlAffineSystem:
         """A copy with some physical parameters replaced (tensors may carry batch dimensions)."""
         unknown = set(params) - set(self.defaults)
         if unknown:
@@ -90,7 +187,7 @@ class ControlAffineSystem:
             new.params[name] = torch.as_tensor(value, dtype=self.dtype, device=self.device)
         return new
 
-    def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> "ControlAffineSystem":
+    def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> ControlAffineSystem:
         """A copy with every tensor moved to ``device`` / cast to ``dtype``."""
         new = copy.copy(self)
         new.params = {k: v.to(device=device, dtype=dtype) for k, v in self.params.items()}
@@ -99,9 +196,25 @@ class ControlAffineSystem:
         return new
 
     # -- dynamics ---------------------------------------------------------------------------------
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        pair_forms(cls, ControlAffineSystem, [("dynamics", "derivative")])
+
     def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
         """State derivative ``f(x) + G(x) u``: ``x (..., nx)``, ``u (..., nu)`` -> ``(..., nx)``."""
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} implements neither dynamics nor derivative")
+
+    def derivative(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
+        """:meth:`dynamics` on components: ``x`` and ``u`` tuples of tensors of the batch shape."""
+        raise NotImplementedError(f"{type(self).__name__} implements neither dynamics nor derivative")
+
+    def _dynamics_derived(self, derivative: Callable, x: Tensor, u: Tensor) -> Tensor:
+        xdot = derivative(Components.of(x), u.unbind(-1))
+        shape = torch.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        return torch.stack([d.expand(shape) for d in xdot], dim=-1)
+
+    def _derivative_derived(self, dynamics: Callable, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
+        return tuple(dynamics(as_components(x).stack(), torch.stack(tuple(u), dim=-1)).unbind(-1))
 
     def f(self, x: Tensor) -> Tensor:
         """Drift ``f(x)``: ``(..., nx)`` -> ``(..., nx)``."""
@@ -121,11 +234,15 @@ class ControlAffineSystem:
     # -- geometry and energy ----------------------------------------------------------------------
     def tip(self, x: Tensor) -> Tensor:
         """Position of the tip in the plane, ``(..., nx)`` -> ``(..., 2)`` as ``(x, y)`` with y up."""
+        return torch.stack(self.tip_of(Components.of(x)), dim=-1)
+
+    def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
+        """:meth:`tip` on components: ``(x, y)`` of the tip."""
         raise NotImplementedError
 
     def tip_height(self, x: Tensor) -> Tensor:
         """The y coordinate of the tip, ``(..., nx)`` -> ``(...)``."""
-        return self.tip(x)[..., 1]
+        return self.tip_of(Components.of(x))[1]
 
     @property
     def max_tip_height(self) -> float:
@@ -134,6 +251,10 @@ class ControlAffineSystem:
 
     def energy(self, x: Tensor) -> Tensor:
         """Total mechanical energy (kinetic + potential), ``(..., nx)`` -> ``(...)``."""
+        return self.energy_of(Components.of(x))
+
+    def energy_of(self, x: Components) -> Tensor:
+        """:meth:`energy` on components."""
         raise NotImplementedError
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
@@ -150,10 +271,12 @@ class ControlAffineSystem:
 
     def state_error(self, x: Tensor, goal: Tensor) -> Tensor:
         """``x - goal`` with angle components wrapped to ``[-pi, pi)``: ``(..., nx)``."""
-        e = x - goal
-        mask = torch.tensor(self.angle_mask, device=x.device)
-        wrapped = torch.remainder(e + math.pi, 2 * math.pi) - math.pi
-        return torch.where(mask, wrapped, e)
+        goal_t = torch.as_tensor(goal, dtype=x.dtype, device=x.device).expand(x.shape[-1:])
+        return torch.stack(self.state_error_of(Components.of(x), [float(g) for g in goal_t]), dim=-1)
+
+    def state_error_of(self, x: Components, goal: Sequence[float]) -> tuple[Tensor, ...]:
+        """:meth:`state_error` on components, for a fixed ``goal`` given as floats."""
+        return tuple(wrap_angle(xi - g) if angle else xi - g for xi, g, angle in zip(x, goal, self.angle_mask))
 
     def __repr__(self) -> str:
         ps = ", ".join(f"{k}={v.tolist() if v.numel() < 5 else tuple(v.shape)}" for k, v in self.params.items())
@@ -171,18 +294,18 @@ class TwoDofMechanism(ControlAffineSystem):
     position_index = (0, 2)
     velocity_index = (1, 3)
 
-    def lhs(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """Entries ``(a11, a12, a21, a22)`` of ``A(q)``."""
+    def lhs(self, x: Components) -> tuple[Scalar, Scalar, Scalar, Scalar]:
+        """Entries ``(a11, a12, a21, a22)`` of ``A(q)`` (components in, tensors or constants out)."""
         raise NotImplementedError
 
-    def rhs(self, x: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
+    def rhs(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
         """Entries ``(b1, b2)`` of ``b(q, qdot) + E u``."""
         raise NotImplementedError
 
-    def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
+    def derivative(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
         a11, a12, a21, a22 = self.lhs(x)
         r1, r2 = self.rhs(x, u)
         det = a11 * a22 - a12 * a21
         qdd1 = (a22 * r1 - a12 * r2) / det
         qdd2 = (a11 * r2 - a21 * r1) / det
-        return torch.stack((x[..., 1], qdd1, x[..., 3], qdd2), dim=-1)
+        return x[1], qdd1, x[3], qdd2

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import torch
 from torch import Tensor
 
-from torch_mppi.systems.base import TwoDofMechanism
+from torch_mppi.systems.base import Components, Scalar, TwoDofMechanism
 
 
 class CartPole(TwoDofMechanism):
@@ -28,28 +29,28 @@ class CartPole(TwoDofMechanism):
     default_u_max = 50.0
     mass_groups = {"m1": ("m1",), "m2": ("m2",)}
 
-    def lhs(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        m1, m2, l = self.m1, self.m2, self.l
-        cos_th = torch.cos(x[..., 2])
-        return cos_th, l.expand_as(cos_th), (m1 + m2).expand_as(cos_th), m2 * l * cos_th
+    def derive(self, m1, m2, l, g):
+        return {"l": l, "g": g, "m2": m2, "m1+m2": m1 + m2, "m2 l": m2 * l, "m2 l^2": m2 * l**2, "m2 g l": m2 * g * l}
 
-    def rhs(self, x: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
-        m2, l, g = self.m2, self.l, self.g
-        sin_th, thdot = torch.sin(x[..., 2]), x[..., 3]
-        force = u[..., 0]
-        return -g * sin_th, force + m2 * l * thdot**2 * sin_th
+    def lhs(self, x: Components) -> tuple[Scalar, Scalar, Scalar, Scalar]:
+        c, cos_th = self.coefficients(), x.cos(2)
+        return cos_th, c["l"], c["m1+m2"], c["m2 l"] * cos_th
 
-    def tip(self, x: Tensor) -> Tensor:
-        th = x[..., 2]
-        return torch.stack((x[..., 0] + self.l * torch.sin(th), -self.l * torch.cos(th)), dim=-1)
+    def rhs(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
+        c, sin_th, thdot = self.coefficients(), x.sin(2), x[3]
+        force = u[0]
+        return -c["g"] * sin_th, force + c["m2 l"] * (thdot * thdot) * sin_th
 
-    def energy(self, x: Tensor) -> Tensor:
-        xdot, th, thdot = x[..., 1], x[..., 2], x[..., 3]
-        m1, m2, l, g = self.m1, self.m2, self.l, self.g
-        tip_vx = xdot + l * torch.cos(th) * thdot
-        tip_vy = l * torch.sin(th) * thdot
-        kinetic = 0.5 * m1 * xdot**2 + 0.5 * m2 * (tip_vx**2 + tip_vy**2)
-        potential = -m2 * g * l * torch.cos(th)
+    def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
+        l = self.coefficients()["l"]
+        return x[0] + l * x.sin(2), -l * x.cos(2)
+
+    def energy_of(self, x: Components) -> Tensor:
+        c, xdot, cos_th, thdot = self.coefficients(), x[1], x.cos(2), x[3]
+        # 1/2 m1 xdot^2 + 1/2 m2 |(xdot + l cos th thdot, l sin th thdot)|^2, expanded
+        kinetic = (0.5 * c["m1+m2"]) * (xdot * xdot) + c["m2 l"] * cos_th * xdot * thdot
+        kinetic = kinetic + (0.5 * c["m2 l^2"]) * (thdot * thdot)
+        potential = -c["m2 g l"] * cos_th
         return kinetic + potential
 
     def actuated_velocity(self, x: Tensor) -> Tensor:

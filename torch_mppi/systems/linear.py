@@ -35,7 +35,7 @@ class LinearSystem(ControlAffineSystem):
     def G(self, x: Tensor) -> Tensor:
         return self.Bu.expand(x.shape[:-1] + self.Bu.shape)
 
-    def to(self, device=None, dtype=None) -> "LinearSystem":
+    def to(self, device=None, dtype=None) -> LinearSystem:
         new = super().to(device, dtype)
         new.A, new.Bu = self.A.to(device=device, dtype=dtype), self.Bu.to(device=device, dtype=dtype)
         return new

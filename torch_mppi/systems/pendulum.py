@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import torch
 from torch import Tensor
 
-from torch_mppi.systems.base import ControlAffineSystem
+from torch_mppi.systems.base import Components, ControlAffineSystem
 
 
 class Pendulum(ControlAffineSystem):
@@ -25,19 +26,21 @@ class Pendulum(ControlAffineSystem):
     may_be_zero = ("b",)
     mass_groups = {"m": ("m",)}
 
-    def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
-        m, l, g, b = self.m, self.l, self.g, self.b
-        th, thdot = x[..., 0], x[..., 1]
-        thddot = (-m * g * l * torch.sin(th) - b * thdot + u[..., 0]) / (m * l**2)
-        return torch.stack((thdot, thddot), dim=-1)
+    def derive(self, m, l, g, b):
+        return {"l": l, "b": b, "m l^2": m * l**2, "m g l": m * g * l}
 
-    def tip(self, x: Tensor) -> Tensor:
-        th = x[..., 0]
-        return torch.stack((self.l * torch.sin(th), -self.l * torch.cos(th)), dim=-1)
+    def derivative(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
+        c, thdot = self.coefficients(), x[1]
+        thddot = (-c["m g l"] * x.sin(0) - c["b"] * thdot + u[0]) / c["m l^2"]
+        return thdot, thddot
 
-    def energy(self, x: Tensor) -> Tensor:
-        th, thdot = x[..., 0], x[..., 1]
-        return 0.5 * self.m * self.l**2 * thdot**2 - self.m * self.g * self.l * torch.cos(th)
+    def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
+        l = self.coefficients()["l"]
+        return l * x.sin(0), -l * x.cos(0)
+
+    def energy_of(self, x: Components) -> Tensor:
+        c, thdot = self.coefficients(), x[1]
+        return (0.5 * c["m l^2"]) * (thdot * thdot) - c["m g l"] * x.cos(0)
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
         return x[..., 1:2]

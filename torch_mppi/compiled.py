@@ -1,0 +1,190 @@
+"""The command of a :class:`~torch_mppi.controllers.SamplingController`, eager or compiled by TorchInductor.
+
+A command runs the controller's three stages, ``sample`` -> ``advance`` -> ``finish``. Compiled, each stage is
+traced to a graph of ATen operations (``make_fx``) and compiled by TorchInductor (``torch._inductor.compile``,
+the compiler behind ``torch.compile``) into fused C++ (CPU) or Triton (GPU) kernels:
+
+- the rollout is compiled in *chunks* of a few model steps, one graph reused along the horizon (so the
+  compile time does not grow with the horizon, and there is no graph per step);
+- the state is held as components whose inner (contiguous) dimension is the sample, so the kernels
+  vectorise over samples, and the noise is computed inside the compiled code from the key drawn eagerly
+  (the counter-based generator of :mod:`torch_mppi.noise`): the compiled command gives the eager command's
+  numbers, up to floating-point rounding;
+- calling the compiled graphs skips TorchDynamo (no guards, about 5 us a call instead of 30-50 us), so the
+  graphs are specialised to the controller's settings and shapes: they are rebuilt when
+  :meth:`~torch_mppi.controllers.SamplingController.compile_key` or the shapes change.
+
+Compiled graphs are kept in TorchInductor's on-disk caches (FX graph and AOTAutograd caches, on by default,
+under ``TORCHINDUCTOR_CACHE_DIR``), so a second process compiles much faster. If compiling fails (no C++
+compiler, an unsupported operation), a warning is given once and the command runs eagerly.
+``TORCH_MPPI_COMPILE=0`` in the environment turns compiling off everywhere.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from torch_mppi.integrators import EVALUATIONS
+from torch_mppi.systems.base import Components
+
+CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
+_warned = False
+
+
+@dataclass
+class CommandRun:
+    """What one command computed: see :meth:`~torch_mppi.controllers.SamplingController.finish`."""
+
+    cost: Tensor
+    plan: Tensor
+    u: Tensor
+    info: dict[str, Tensor]
+    knots: Tensor
+    eps: Tensor
+    clamped: Tensor
+    states: Tensor | None
+
+
+def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Tensor]) -> Callable:
+    """``fn`` (tensors in, a tuple of tensors out) traced at ``example_inputs`` and compiled by TorchInductor."""
+    import torch._inductor
+    from torch.fx.experimental.proxy_tensor import make_fx
+
+    graph = make_fx(fn)(*example_inputs)
+    return torch._inductor.compile(graph, list(example_inputs))
+
+
+def chunk_lengths(steps: int, evaluations: int, chunk: int | None = None) -> list[int]:
+    """Model steps of each compiled piece of a ``steps``-step rollout: equal pieces where possible.
+
+    ``chunk`` (default ``CHUNK_EVALUATIONS // evaluations``) is the most steps a piece may have; the largest
+    divisor of ``steps`` not above it is used when it is at least half of it (one graph), otherwise pieces of
+    ``chunk`` steps and one shorter last piece (two graphs).
+    """
+    chunk = min(steps, chunk if chunk is not None else max(1, CHUNK_EVALUATIONS // evaluations))
+    divisor = max(d for d in range(1, chunk + 1) if steps % d == 0)
+    if 2 * divisor >= chunk:
+        return [divisor] * (steps // divisor)
+    full, rest = divmod(steps, chunk)
+    return [chunk] * full + ([rest] if rest else [])
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if a is b:
+        return True
+    if isinstance(a, (Tensor, dict)) or isinstance(b, (Tensor, dict)) or type(a) is not type(b):
+        return False
+    return bool(a == b) if isinstance(a, (int, float, str, bool, type(None), torch.dtype, torch.device)) else False
+
+
+def _stack_states(states: list[Components]) -> Tensor:
+    """``[(nx components of shape (..., K))] * n`` -> ``(..., K, n, nx)``."""
+    return torch.stack([s.stack() for s in states], dim=-2)
+
+
+class CommandEngine:
+    """Runs a controller's command, compiled when asked (and possible), else eagerly."""
+
+    def __init__(self, controller: Any, compile: bool = False, chunk: int | None = None) -> None:
+        self.controller = controller
+        self.requested = compile and os.environ.get("TORCH_MPPI_COMPILE", "1") != "0"
+        self.chunk = chunk
+        self.compile_seconds = 0.0
+        self.failed = False
+        self._key: tuple | None = None
+        self._graphs: dict[Any, Callable] = {}
+        self._info_names: list[str] = []
+
+    @property
+    def active(self) -> bool:
+        return self.requested and not self.failed
+
+    def run(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
+        if self.active:
+            try:
+                return self._run_compiled(x, plan, drawn)
+            except Exception as exc:  # noqa: BLE001 - any failure to compile or run compiled code
+                self._fall_back(exc)
+        return self._run_eager(x, plan, drawn)
+
+    def _fall_back(self, exc: Exception) -> None:
+        global _warned
+        self.failed = True
+        if not _warned:
+            _warned = True
+            warnings.warn(
+                f"torch_mppi: the compiled command failed ({type(exc).__name__}: {exc}); running it eagerly",
+                RuntimeWarning,
+                stacklevel=4,
+            )
+
+    # -- eager ------------------------------------------------------------------------------------
+    def _run_eager(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
+        c = self.controller
+        knots, eps, clamped, controls = c.sample(plan, drawn)
+        x0 = c.start(x)
+        states = [x0] if c.keep_states else None
+        end, total = c.advance(x0, x.new_zeros(x0[0].shape), controls, states)
+        cost, next_plan, u, info = c.finish(end, total, plan, knots, eps, clamped)
+        kept = None if states is None else _stack_states(states)
+        return CommandRun(cost, next_plan, u, info, knots, eps, clamped, kept)
+
+    # -- compiled ---------------------------------------------------------------------------------
+    def _graph(self, name: Any, fn: Callable, inputs: list[Tensor]) -> Callable:
+        graph = self._graphs.get(name)
+        if graph is None:
+            start = time.perf_counter()
+            graph = compile_graph(fn, inputs)
+            self.compile_seconds += time.perf_counter() - start
+            self._graphs[name] = graph
+        return graph
+
+    def _run_compiled(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
+        c = self.controller
+        key = (tuple(x.shape), x.dtype, x.device, tuple(drawn.shape), drawn.dtype, c.compile_key())
+        if self._key is None or not _same(key, self._key):
+            self._key, self._graphs = key, {}
+        nx = c.model.nx
+
+        def sample(x: Tensor, plan: Tensor, drawn: Tensor) -> tuple[Tensor, ...]:
+            knots, eps, clamped, controls = c.sample(plan, drawn)
+            parts = [p.contiguous() for p in c.start(x)]
+            return (*parts, x.new_zeros(parts[0].shape), knots, eps, clamped, controls)
+
+        def advance(*args: Tensor) -> tuple[Tensor, ...]:
+            states: list[Components] | None = [] if c.keep_states else None
+            end, total = c.advance(Components(args[:nx]), args[nx], args[nx + 1], states)
+            return (*end, total) + (() if states is None else (_stack_states(states),))
+
+        def finish(*args: Tensor) -> tuple[Tensor, ...]:
+            cost, next_plan, u, info = c.finish(Components(args[:nx]), *args[nx:])
+            self._info_names = list(info)
+            return (cost, next_plan, u, *info.values())
+
+        inputs = [x, plan, drawn]
+        out = self._graph("sample", sample, inputs)(*inputs)
+        parts, total, (knots, eps, clamped, controls) = list(out[:nx]), out[nx], out[nx + 1 :]
+        states = [torch.stack(parts, dim=-1).unsqueeze(-2)] if c.keep_states else None
+        t = 0
+        for length in chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk):
+            inputs = [*parts, total, controls[t : t + length]]
+            out = self._graph(("advance", length), advance, inputs)(*inputs)
+            parts, total = list(out[:nx]), out[nx]
+            if states is not None:
+                states.append(out[nx + 1])
+            t += length
+        inputs = [*parts, total, plan, knots, eps, clamped]
+        out = self._graph("finish", finish, inputs)(*inputs)
+        info = dict(zip(self._info_names, out[3:]))
+        kept = None if states is None else torch.cat(states, dim=-2)
+        return CommandRun(out[0], out[1], out[2], info, knots, eps, clamped, kept)
