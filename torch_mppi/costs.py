@@ -19,7 +19,7 @@ from torch import Tensor
 
 from torch_mppi._checks import one_of
 from torch_mppi.lqr import upright_lqr_value
-from torch_mppi.systems.base import Components, ControlAffineSystem, pair_forms
+from torch_mppi.systems.base import Components, ControlAffineSystem, constant, pair_forms
 
 STAGES = ("running", "terminal", "both")
 Value = Tensor | float  # a cost value on components: a tensor, or 0.0 for "nothing"
@@ -116,7 +116,9 @@ class Scaled(Cost):
         self.cost, self.weight = cost, weight
 
     def _scale(self, value: Value) -> Value:
-        return value if self.weight == 1.0 else self.weight * value
+        if self.weight == 1.0 or (isinstance(value, float) and value == 0.0):
+            return value
+        return value * constant(self.weight, value) if isinstance(value, Tensor) else self.weight * value
 
     def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
         return self._scale(self.cost.running_of(x, u))
@@ -174,16 +176,30 @@ def _as_weight_matrix(weights: Tensor | Sequence[float], n: int, dtype: torch.dt
     return w
 
 
-def quadratic_form(W: Tensor, v: Sequence[Tensor]) -> Value:
-    """``v^T W v`` on components, with the constant matrix ``W (n, n)`` unrolled (zero entries skipped)."""
-    w = W.tolist()
+def quadratic_terms(W: Tensor) -> list[tuple[int, int, Tensor]]:
+    """The non-zero terms ``(i, j, w)`` (``i <= j``) of ``v^T W v`` for a constant matrix ``W (n, n)``."""
+    n, terms = W.shape[0], []
+    for i in range(n):
+        for j in range(i, n):
+            w = W[i, i] if i == j else W[i, j] + W[j, i]
+            if float(w) != 0.0:
+                terms.append((i, j, w.clone()))
+    return terms
+
+
+def quadratic_form(terms: Sequence[tuple[int, int, Tensor]], v: Sequence[Tensor]) -> Value:
+    """``v^T W v`` on components, from :func:`quadratic_terms` of ``W``."""
     total: Value = 0.0
-    for i in range(len(v)):
-        for j in range(i, len(v)):
-            weight = w[i][i] if i == j else w[i][j] + w[j][i]
-            if weight != 0.0:
-                total = _add(total, weight * (v[i] * v[j]))
+    for i, j, w in terms:
+        total = _add(total, w * (v[i] * v[j]))
     return total
+
+
+def _per_component(value: Tensor) -> list[Tensor | None]:
+    """A constant vector ``(n,)`` as 0-d tensors (``None`` for zeros), or a batched one unbound."""
+    if value.ndim == 1:
+        return [None if float(v) == 0.0 else v.clone() for v in value]
+    return list(value.unbind(-1))
 
 
 class QuadraticState(StateCost):
@@ -203,10 +219,10 @@ class QuadraticState(StateCost):
         self.system = system
         self.Q = _as_weight_matrix(weights, system.nx, system.dtype, system.device)
         self.goal = system.upright() if goal is None else torch.as_tensor(goal, dtype=system.dtype)
-        self._goal = self.goal.tolist() if self.goal.ndim == 1 else self.goal.unbind(-1)
+        self._goal, self._terms = _per_component(self.goal), quadratic_terms(self.Q)
 
     def value_of(self, x: Components) -> Value:
-        return quadratic_form(self.Q, self.system.state_error_of(x, self._goal))
+        return quadratic_form(self._terms, self.system.state_error_of(x, self._goal))
 
 
 class CappedQuadratic(QuadraticState):
@@ -231,9 +247,10 @@ class ControlQuadratic(Cost):
         dtype = dtype or torch.get_default_dtype()
         w = torch.as_tensor(weights, dtype=dtype, device=device)
         self.R = _as_weight_matrix(w.expand(nu) if w.ndim == 0 else w, nu, dtype, device)
+        self._terms = quadratic_terms(0.5 * self.R)
 
     def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
-        return quadratic_form(0.5 * self.R, u)
+        return quadratic_form(self._terms, u)
 
 
 class EnergyError(StateCost):
@@ -244,10 +261,12 @@ class EnergyError(StateCost):
         self.system = system
         self.target = float(system.energy(system.upright()))
         self.scale = abs(self.target) if self.target != 0 else 1.0
+        as_t = lambda v: torch.tensor(v, dtype=system.dtype, device=system.device)  # noqa: E731
+        self._target, self._weight = as_t(self.target), as_t(1.0 / self.scale**2)
 
     def value_of(self, x: Components) -> Value:
-        error = self.system.energy_of(x) - self.target
-        return (error * error) * (1.0 / self.scale**2)
+        error = self.system.energy_of(x) - self._target
+        return (error * error) * self._weight
 
 
 class TipDistance(StateCost):
@@ -257,12 +276,11 @@ class TipDistance(StateCost):
         super().__init__(stage)
         self.system = system
         self.target = system.tip(system.upright()) if target is None else torch.as_tensor(target, dtype=system.dtype)
-        self._target = self.target.tolist() if self.target.ndim == 1 else self.target.unbind(-1)
+        self._target = _per_component(self.target)
 
     def value_of(self, x: Components) -> Value:
-        tx, ty = self.system.tip_of(x)
-        dx, dy = tx - self._target[0], ty - self._target[1]
-        return dx * dx + dy * dy
+        d = [p if t is None else p - t for p, t in zip(self.system.tip_of(x), self._target)]
+        return d[0] * d[0] + d[1] * d[1]
 
 
 def swingup_cost(

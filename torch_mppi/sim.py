@@ -8,7 +8,6 @@ model (:func:`mismatched`), and optional process noise; it is integrated with RK
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 

@@ -16,8 +16,6 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
-Scalar = float | Tensor  # a parameter or coefficient: a Python float, or a tensor with batch dimensions
-
 
 class Components(tuple):
     """The components ``(x_0, ..., x_{n-1})`` of a batch of states, each a tensor of the batch shape.
@@ -87,9 +85,23 @@ def pair_forms(cls: type, base: type, pairs: Sequence[tuple[str, str]]) -> None:
             setattr(cls, a, derive(a, own[b]))
 
 
+_constants: dict[tuple, Tensor] = {}
+
+
+def constant(value: float, like: Tensor) -> Tensor:
+    """``value`` as a 0-d tensor of ``like``'s dtype and device (kept): in eager code a product with a Python
+    number costs a conversion, about twice the product with a tensor of the right dtype."""
+    key = (value, like.dtype, like.device)
+    found = _constants.get(key)
+    if found is None:
+        found = _constants[key] = torch.tensor(value, dtype=like.dtype, device=like.device)
+    return found
+
+
 def wrap_angle(e: Tensor) -> Tensor:
     """``e`` wrapped to ``[-pi, pi)``."""
-    return torch.remainder(e + math.pi, 2 * math.pi) - math.pi
+    pi = constant(math.pi, e)
+    return torch.remainder(e + pi, constant(2 * math.pi, e)) - pi
 
 
 class ControlAffineSystem:
@@ -152,20 +164,21 @@ class ControlAffineSystem:
             return params[name]
         raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
 
-    def coefficients(self) -> dict[str, Scalar]:
-        """Constants derived from the parameters (Python floats where a parameter is a scalar), computed once.
+    def coefficients(self) -> dict[str, Tensor]:
+        """Constants derived from the parameters, computed once: tensors of the system's dtype (0-d where the
+        parameters are scalars), so that the physics multiplies tensors only (a Python number in an eager
+        product costs a conversion, about twice the product itself).
 
         Parameters must not be changed in place; :meth:`replace` gives a copy with new ones.
         """
         cache = self.__dict__.get("_coefficients")
         if cache is None or cache[0] is not self.params:
-            values = {k: float(v) if v.ndim == 0 else v for k, v in self.params.items()}
-            cache = (self.params, self.derive(**values))
+            cache = (self.params, self.derive(**self.params))
             self.__dict__["_coefficients"] = cache
         return cache[1]
 
-    def derive(self, **params: Scalar) -> dict[str, Scalar]:
-        """The derived constants of :meth:`coefficients` from the parameters (floats or tensors)."""
+    def derive(self, **params: Tensor) -> dict[str, Tensor]:
+        """The derived constants of :meth:`coefficients` from the parameters."""
         return dict(params)
 
     @property
@@ -271,12 +284,17 @@ class ControlAffineSystem:
 
     def state_error(self, x: Tensor, goal: Tensor) -> Tensor:
         """``x - goal`` with angle components wrapped to ``[-pi, pi)``: ``(..., nx)``."""
-        goal_t = torch.as_tensor(goal, dtype=x.dtype, device=x.device).expand(x.shape[-1:])
-        return torch.stack(self.state_error_of(Components.of(x), [float(g) for g in goal_t]), dim=-1)
+        goal_t = torch.as_tensor(goal, dtype=x.dtype, device=x.device)
+        shape = torch.broadcast_shapes(x.shape, goal_t.shape)
+        return torch.stack([e.expand(shape[:-1]) for e in self.state_error_of(Components.of(x), goal_t.unbind(-1))], -1)
 
-    def state_error_of(self, x: Components, goal: Sequence[float]) -> tuple[Tensor, ...]:
-        """:meth:`state_error` on components, for a fixed ``goal`` given as floats."""
-        return tuple(wrap_angle(xi - g) if angle else xi - g for xi, g, angle in zip(x, goal, self.angle_mask))
+    def state_error_of(self, x: Components, goal: Sequence[Tensor | float | None]) -> tuple[Tensor, ...]:
+        """:meth:`state_error` on components; ``goal`` per component (``None`` or ``0.0`` for zero)."""
+        out = []
+        for xi, g, angle in zip(x, goal, self.angle_mask):
+            e = xi if g is None or (isinstance(g, float) and g == 0.0) else xi - g
+            out.append(wrap_angle(e) if angle else e)
+        return tuple(out)
 
     def __repr__(self) -> str:
         ps = ", ".join(f"{k}={v.tolist() if v.numel() < 5 else tuple(v.shape)}" for k, v in self.params.items())
@@ -294,8 +312,8 @@ class TwoDofMechanism(ControlAffineSystem):
     position_index = (0, 2)
     velocity_index = (1, 3)
 
-    def lhs(self, x: Components) -> tuple[Scalar, Scalar, Scalar, Scalar]:
-        """Entries ``(a11, a12, a21, a22)`` of ``A(q)`` (components in, tensors or constants out)."""
+    def lhs(self, x: Components) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """Entries ``(a11, a12, a21, a22)`` of ``A(q)`` (tensors of the batch shape, or constants)."""
         raise NotImplementedError
 
     def rhs(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, Tensor]:

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor
 
-from torch_mppi.systems.base import Components, Scalar, TwoDofMechanism
+from torch_mppi.systems.base import Components, TwoDofMechanism
 
 
 class CartPole(TwoDofMechanism):
@@ -30,28 +30,29 @@ class CartPole(TwoDofMechanism):
     mass_groups = {"m1": ("m1",), "m2": ("m2",)}
 
     def derive(self, m1, m2, l, g):
-        return {"l": l, "g": g, "m2": m2, "m1+m2": m1 + m2, "m2 l": m2 * l, "m2 l^2": m2 * l**2, "m2 g l": m2 * g * l}
+        c = {"l": l, "-l": -l, "-g": -g, "m1+m2": m1 + m2, "m2 l": m2 * l, "m2 l^2": m2 * l**2}
+        return c | {"-m2 g l": -m2 * g * l}
 
-    def lhs(self, x: Components) -> tuple[Scalar, Scalar, Scalar, Scalar]:
+    def lhs(self, x: Components) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         c, cos_th = self.coefficients(), x.cos(2)
         return cos_th, c["l"], c["m1+m2"], c["m2 l"] * cos_th
 
     def rhs(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
         c, sin_th, thdot = self.coefficients(), x.sin(2), x[3]
         force = u[0]
-        return -c["g"] * sin_th, force + c["m2 l"] * (thdot * thdot) * sin_th
+        return c["-g"] * sin_th, force + c["m2 l"] * (thdot * thdot) * sin_th
 
     def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
-        l = self.coefficients()["l"]
-        return x[0] + l * x.sin(2), -l * x.cos(2)
+        c = self.coefficients()
+        return x[0] + c["l"] * x.sin(2), c["-l"] * x.cos(2)
 
     def energy_of(self, x: Components) -> Tensor:
         c, xdot, cos_th, thdot = self.coefficients(), x[1], x.cos(2), x[3]
-        # 1/2 m1 xdot^2 + 1/2 m2 |(xdot + l cos th thdot, l sin th thdot)|^2, expanded
-        kinetic = (0.5 * c["m1+m2"]) * (xdot * xdot) + c["m2 l"] * cos_th * xdot * thdot
-        kinetic = kinetic + (0.5 * c["m2 l^2"]) * (thdot * thdot)
-        potential = -c["m2 g l"] * cos_th
-        return kinetic + potential
+        # 2 x kinetic: m1 xdot^2 + m2 |(xdot + l cos th thdot, l sin th thdot)|^2, expanded
+        twice_kinetic = c["m1+m2"] * (xdot * xdot) + c["m2 l^2"] * (thdot * thdot)
+        twice_kinetic = torch.add(twice_kinetic, c["m2 l"] * cos_th * xdot * thdot, alpha=2)
+        potential = c["-m2 g l"] * cos_th
+        return torch.add(potential, twice_kinetic, alpha=0.5)
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
         return x[..., 1:2]

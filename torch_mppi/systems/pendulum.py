@@ -27,20 +27,20 @@ class Pendulum(ControlAffineSystem):
     mass_groups = {"m": ("m",)}
 
     def derive(self, m, l, g, b):
-        return {"l": l, "b": b, "m l^2": m * l**2, "m g l": m * g * l}
+        return {"l": l, "-l": -l, "b": b, "m l^2": m * l**2, "m l^2 / 2": m * l**2 / 2, "m g l": m * g * l}
 
     def derivative(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
         c, thdot = self.coefficients(), x[1]
-        thddot = (-c["m g l"] * x.sin(0) - c["b"] * thdot + u[0]) / c["m l^2"]
+        thddot = (u[0] - c["m g l"] * x.sin(0) - c["b"] * thdot) / c["m l^2"]
         return thdot, thddot
 
     def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
-        l = self.coefficients()["l"]
-        return l * x.sin(0), -l * x.cos(0)
+        c = self.coefficients()
+        return c["l"] * x.sin(0), c["-l"] * x.cos(0)
 
     def energy_of(self, x: Components) -> Tensor:
         c, thdot = self.coefficients(), x[1]
-        return (0.5 * c["m l^2"]) * (thdot * thdot) - c["m g l"] * x.cos(0)
+        return c["m l^2 / 2"] * (thdot * thdot) - c["m g l"] * x.cos(0)
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
         return x[..., 1:2]
