@@ -53,13 +53,31 @@ class CommandRun:
     states: Tensor | None
 
 
+INDUCTOR_OPTIONS = {
+    "compile_threads": int(os.environ.get("TORCH_MPPI_COMPILE_THREADS", "1")),  # no worker pool to start
+    "cpp.vec_isa_ok": True,  # trust the CPU's flags: no probe builds and probe processes on every start
+}
+
+
 def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Tensor]) -> Callable:
-    """``fn`` (tensors in, a tuple of tensors out) traced at ``example_inputs`` and compiled by TorchInductor."""
+    """``fn`` (tensors in, a tuple of tensors out) traced at ``example_inputs`` and compiled by TorchInductor.
+
+    The example inputs are handed to the compiler as fake tensors with a shape environment, which lets
+    TorchInductor's on-disk caches (FX graph, AOTAutograd) serve a later process.
+    """
     import torch._inductor
+    import torch._inductor.config
+    from torch._subclasses.fake_tensor import FakeTensorMode
     from torch.fx.experimental.proxy_tensor import make_fx
+    from torch.fx.experimental.symbolic_shapes import ShapeEnv
 
     graph = make_fx(fn)(*example_inputs)
-    return torch._inductor.compile(graph, list(example_inputs))
+    mode = FakeTensorMode(shape_env=ShapeEnv())
+    fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
+    options = {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "cpp.vec_isa_ok" or torch.device(
+        example_inputs[0].device).type == "cpu"}
+    with torch._inductor.config.patch(options):
+        return torch._inductor.compile(graph, fake)
 
 
 def chunk_lengths(steps: int, evaluations: int, chunk: int | None = None) -> list[int]:
@@ -156,17 +174,18 @@ class CommandEngine:
             self._key, self._graphs = key, {}
         nx = c.model.nx
 
-        def sample(x: Tensor, plan: Tensor, drawn: Tensor) -> tuple[Tensor, ...]:
+        # (the traced functions carry no annotations: a string annotation in a graph defeats the caches)
+        def sample(x, plan, drawn):
             knots, eps, clamped, controls = c.sample(plan, drawn)
             parts = [p.contiguous() for p in c.start(x)]
             return (*parts, x.new_zeros(parts[0].shape), knots, eps, clamped, controls)
 
-        def advance(*args: Tensor) -> tuple[Tensor, ...]:
+        def advance(*args):
             states: list[Components] | None = [] if c.keep_states else None
             end, total = c.advance(Components(args[:nx]), args[nx], args[nx + 1], states)
             return (*end, total) + (() if states is None else (_stack_states(states),))
 
-        def finish(*args: Tensor) -> tuple[Tensor, ...]:
+        def finish(*args):
             cost, next_plan, u, info = c.finish(Components(args[:nx]), *args[nx:])
             self._info_names = list(info)
             return (cost, next_plan, u, *info.values())

@@ -1,0 +1,260 @@
+"""Speed of one MPPI command, of closed-loop episodes and of batched episodes, against pytorch_mppi.
+
+    python experiments/bench.py                 # the whole grid (takes a while: every size compiles once)
+    python experiments/bench.py --quick         # acrobot, K = 1024 and 4096, float32
+    python experiments/bench.py --out bench.md  # also write the tables to a file
+
+Commands: for cart-pole and acrobot, K samples, T = 100 knots of 0.01 s with one model step per knot (Euler
+by default, ``--integrator rk4``), the swing-up cost of ``torch_mppi.costs.swingup_cost``, an absolute
+temperature and the control-cost term, the same for both libraries: pytorch_mppi (``pip install -e
+.[bench]``) gets this project's dynamics (one integrator step) and cost as its ``dynamics``,
+``running_cost`` and ``terminal_state_cost``. Variants: this project eager and compiled
+(``MPPI(compile=True)``); pytorch_mppi eager and with its ``.compile()`` (torch.compile of its dynamics and
+running cost). Timings alternate between the variants, round after round, in one process; the table gives
+medians. Compile time is excluded from them and quoted separately.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+if (ROOT / ".peer").is_dir():  # a side install: pip install --target .peer pytorch-mppi
+    sys.path.insert(0, str(ROOT / ".peer"))
+
+from torch_mppi import MPPI, GaussianNoise, evaluate, mismatched, simulate, swingup_cost  # noqa: E402
+from torch_mppi.integrators import get_integrator  # noqa: E402
+from torch_mppi.systems import Acrobot, CartPole  # noqa: E402
+
+SYSTEMS = {"cartpole": (CartPole, 10.0), "acrobot": (Acrobot, 3.0)}  # system, noise std
+DT, LAMBDA = 0.01, 1.0
+
+
+def peer_module():
+    try:
+        import pytorch_mppi
+    except ImportError:
+        return None
+    return pytorch_mppi
+
+
+def make_ours(system, std, K, T, dtype, integrator, compile):
+    model = system(dtype=dtype)
+    return model, MPPI(
+        model, swingup_cost(model), GaussianNoise(model.nu, std=std, dtype=dtype), num_samples=K, horizon=T, dt=DT,
+        integrator=integrator, lambda_=LAMBDA, temperature="absolute", information_cost=True, keep_nominal=False,
+        keep_zero=True, compile=compile,
+    )
+
+
+def make_peer(pm, model, std, K, T, integrator, compile):
+    cost, step = swingup_cost(model), get_integrator(integrator)
+    ctrl = pm.MPPI(
+        lambda x, u: step(model, x, u, DT), lambda x, u: cost.running(x, u) * DT, model.nx,
+        torch.eye(model.nu, dtype=model.dtype) * std**2, num_samples=K, horizon=T, lambda_=LAMBDA,
+        u_min=model.u_min, u_max=model.u_max, terminal_state_cost=lambda s, a: cost.terminal(s[..., -1, :]),
+        sample_null_action=True,
+    )
+    if compile:
+        ctrl.compile()
+    return ctrl
+
+
+def first_call(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def interleaved(fns: dict, rounds: int, per_round: int) -> dict[str, float]:
+    """Median seconds per call of each function, timing them in turn, ``rounds`` times."""
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            for _ in range(per_round):
+                start = time.perf_counter()
+                fn()
+                times[name].append(time.perf_counter() - start)
+    return {name: statistics.median(ts) for name, ts in times.items()}
+
+
+def command_table(args) -> str:
+    pm = peer_module()
+    rows = []
+    header = "| system | dtype | K | ours eager | ours compiled | peer eager | peer compiled | eager vs peer eager " \
+             "| compiled vs peer compiled | compiled vs peer eager | compile s (ours / peer) |"
+    rows.append(header)
+    rows.append("|" + "---|" * (header.count("|") - 1))
+    for name in args.systems:
+        system, std = SYSTEMS[name]
+        for dtype in args.dtypes:
+            for K in args.samples:
+                model, eager = make_ours(system, std, K, args.horizon, dtype, args.integrator, False)
+                _, compiled = make_ours(system, std, K, args.horizon, dtype, args.integrator, True)
+                x = model.hanging() + 0.1
+                fns = {"ours eager": lambda c=eager, x=x: c.command(x)}
+                compile_ours = first_call(lambda c=compiled, x=x: c.command(x))
+                fns["ours compiled"] = lambda c=compiled, x=x: c.command(x)
+                compile_peer = float("nan")
+                if pm is not None:
+                    peer_e = make_peer(pm, model, std, K, args.horizon, args.integrator, False)
+                    peer_c = make_peer(pm, model, std, K, args.horizon, args.integrator, True)
+                    fns["peer eager"] = lambda c=peer_e, x=x: c.command(x)
+                    compile_peer = first_call(lambda c=peer_c, x=x: c.command(x))
+                    fns["peer compiled"] = lambda c=peer_c, x=x: c.command(x)
+                slow = K * args.horizon >= 4096 * 100
+                t = interleaved(fns, args.rounds, 1 if slow else 3)
+                ms = {k: v * 1e3 for k, v in t.items()}
+                get = lambda k: ms.get(k, float("nan"))  # noqa: E731
+                rows.append(
+                    f"| {name} | {str(dtype).removeprefix('torch.')} | {K} | {get('ours eager'):.2f} | "
+                    f"{get('ours compiled'):.3f} | {get('peer eager'):.2f} | {get('peer compiled'):.2f} | "
+                    f"{get('peer eager') / get('ours eager'):.2f}x | {get('peer compiled') / get('ours compiled'):.1f}x "
+                    f"| {get('peer eager') / get('ours compiled'):.1f}x | {compile_ours:.1f} / {compile_peer:.1f} |"
+                )
+                print(rows[-1], flush=True)
+    return "\n".join(rows)
+
+
+def default_controller(K=1024, compile=False):
+    """The README's acrobot swing-up controller (float32)."""
+    model = Acrobot(u_max=20.0)
+    ctrl = MPPI(model, swingup_cost(model), GaussianNoise(1, std=3.0), num_samples=K, horizon=10, dt=0.05,
+                control_dt=0.01, lambda_=0.1, temperature="relative", information_cost=False, compile=compile)
+    return model, ctrl
+
+
+def episode_table(args) -> str:
+    rows = ["| episode | eager | compiled |", "|---|---|---|"]
+    results = {}
+    for compile in (False, True):
+        model, ctrl = default_controller(compile=compile)
+        ctrl.command(model.hanging())  # compile (if asked) outside the timing
+        plant = mismatched(model, 0.1)
+        start = time.perf_counter()
+        episode = simulate(ctrl, plant, model.hanging(), duration=10.0, control_noise_std=1.0)
+        wall = time.perf_counter() - start
+        metrics = evaluate(model, episode)
+        results[compile] = (wall, float(episode.compute_time.median()), metrics, ctrl.compile_seconds)
+    (we, ce, me, _), (wc, cc, mc, sc) = results[False], results[True]
+    rows.append(f"| default 10 s acrobot episode, K=1024: real-time factor | {10 / we:.1f}x | {10 / wc:.1f}x |")
+    rows.append(f"| median command (ms) | {ce * 1e3:.2f} | {cc * 1e3:.2f} |")
+    rows.append(f"| swing-up time (s) | {float(me['swingup_time']):.2f} | {float(mc['swingup_time']):.2f} |")
+    rows.append(f"| compile (s, excluded above) | - | {sc:.1f} |")
+
+    E, K, duration = 64, 256, args.batch_duration
+    throughput = {}
+    for compile in (False, True):
+        model, ctrl = default_controller(K=K, compile=compile)
+        plant = mismatched(model, 0.1, mode="uniform", batch_shape=(E,), generator=torch.Generator().manual_seed(0))
+        ctrl.command(model.hanging().expand(E, 4).contiguous())
+        start = time.perf_counter()
+        simulate(ctrl, plant, model.hanging().expand(E, 4).contiguous(), duration=duration, control_noise_std=1.0)
+        batched = E * duration / (time.perf_counter() - start)
+        ctrl.command(model.hanging())  # (compiles the single-episode shapes)
+        start = time.perf_counter()
+        for e in range(args.sequential):
+            single = plant.replace(**{k: v[e] for k, v in plant.params.items() if v.ndim})
+            simulate(ctrl, single, model.hanging(), duration=duration, control_noise_std=1.0, seed=e)
+        sequential = args.sequential * duration / (time.perf_counter() - start)
+        throughput[compile] = (batched, sequential)
+    (be, se), (bc, sc_) = throughput[False], throughput[True]
+    rows.append(f"| {E} batched episodes, K={K}: simulated s per wall s | {be:.1f} | {bc:.1f} |")
+    rows.append(f"| the same one after another (timed over {args.sequential}) | {se:.2f} | {sc_:.2f} |")
+    rows.append(f"| batched vs sequential throughput | {be / se:.1f}x | {bc / sc_:.1f}x |")
+    return "\n".join(rows)
+
+
+PROBE = """
+import resource, sys, time
+start = time.perf_counter()
+sys.path.insert(0, {root!r})
+from experiments.bench import default_controller
+from torch_mppi import mismatched, simulate
+model, ctrl = default_controller(compile={compile})
+ctrl.command(model.hanging())
+first = time.perf_counter() - start
+if {episode}:
+    simulate(ctrl, mismatched(model, 0.1), model.hanging(), duration=10.0, control_noise_std=1.0)
+print(first, ctrl.compile_seconds, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
+
+
+def probe(compile: bool, episode: bool, cache: str) -> tuple[float, float, float]:
+    env = dict(os.environ, TORCHINDUCTOR_CACHE_DIR=cache)
+    code = PROBE.format(root=str(ROOT), compile=compile, episode=episode)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    first, compile_s, rss = (float(v) for v in out.stdout.split()[-3:])
+    return first, compile_s, rss
+
+
+def fresh_process_table(args) -> str:
+    import tempfile
+
+    rows = ["| fresh process, default acrobot controller | seconds to the first command | of which compiling |",
+            "|---|---|---|"]
+    with tempfile.TemporaryDirectory() as cache:
+        for label in ("cold cache", "warm cache"):
+            first, comp, _ = probe(True, False, cache)
+            rows.append(f"| compiled, {label} | {first:.1f} | {comp:.1f} |")
+        first, _, _ = probe(False, False, cache)
+        rows.append(f"| eager | {first:.1f} | - |")
+        rss = [probe(c, True, cache)[2] for c in (False, True)]
+    rows.append(f"\nPeak resident memory of the default 10 s episode: eager {rss[0]:.0f} MB, compiled {rss[1]:.0f} MB.")
+    return "\n".join(rows)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="acrobot, K in {1024, 4096}, float32")
+    parser.add_argument("--systems", nargs="+", default=list(SYSTEMS), choices=list(SYSTEMS))
+    parser.add_argument("--samples", nargs="+", type=int, default=[256, 1024, 4096, 16384])
+    parser.add_argument("--dtypes", nargs="+", default=["float32", "float64"], choices=["float32", "float64"])
+    parser.add_argument("--horizon", type=int, default=100)
+    parser.add_argument("--integrator", default="euler", choices=["euler", "rk4", "semi_implicit_euler"])
+    parser.add_argument("--rounds", type=int, default=7, help="interleaved rounds of timing")
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--batch-duration", type=float, default=1.0, help="seconds of each batched episode")
+    parser.add_argument("--sequential", type=int, default=8, help="episodes run one after another")
+    parser.add_argument("--skip", nargs="*", default=[], choices=["commands", "episodes", "fresh"])
+    parser.add_argument("--out", type=Path, help="also write the tables (Markdown) here")
+    args = parser.parse_args()
+    if args.quick:
+        args.systems, args.samples, args.dtypes = ["acrobot"], [1024, 4096], ["float32"]
+    args.dtypes = [getattr(torch, d) for d in args.dtypes]
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    pm = peer_module()
+    intro = (f"torch {torch.__version__}, {args.threads} threads, {os.cpu_count()} CPUs; T = {args.horizon}, "
+             f"{args.integrator}; pytorch_mppi {getattr(pm, '__version__', '0.9.x') if pm else 'not installed'}")
+    print(intro, flush=True)
+    parts = [intro]
+    if "commands" not in args.skip:
+        parts.append("Milliseconds per command (medians); ratios are speed-ups of this project.\n\n"
+                     + command_table(args))
+    if "episodes" not in args.skip:
+        parts.append(episode_table(args))
+        print(parts[-1], flush=True)
+    if "fresh" not in args.skip:
+        parts.append(fresh_process_table(args))
+        print(parts[-1], flush=True)
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    parts.append(f"Peak resident memory of this benchmark process: {rss:.0f} MB.")
+    text = "\n\n".join(parts) + "\n"
+    print("\n" + text)
+    if args.out:
+        args.out.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
