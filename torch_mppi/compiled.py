@@ -158,14 +158,16 @@ class CommandEngine:
         return CommandRun(cost, next_plan, u, info, knots, eps, clamped, kept)
 
     # -- compiled ---------------------------------------------------------------------------------
-    def _graph(self, name: Any, fn: Callable, inputs: list[Tensor]) -> Callable:
+    def _call(self, name: Any, fn: Callable, inputs: list[Tensor]) -> tuple[Tensor, ...]:
+        """Run the graph ``name`` (compiling ``fn`` first if needed) on contiguous ``inputs``."""
+        inputs = [t if t.is_contiguous() else t.contiguous() for t in inputs]
         graph = self._graphs.get(name)
         if graph is None:
             start = time.perf_counter()
             graph = compile_graph(fn, inputs)
             self.compile_seconds += time.perf_counter() - start
             self._graphs[name] = graph
-        return graph
+        return graph(*inputs)
 
     def _run_compiled(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
         c = self.controller
@@ -188,22 +190,19 @@ class CommandEngine:
         def finish(*args):
             cost, next_plan, u, info = c.finish(Components(args[:nx]), *args[nx:])
             self._info_names = list(info)
-            return (cost, next_plan, u, *info.values())
+            return (cost, next_plan.contiguous(), u.contiguous(), *info.values())
 
-        inputs = [x, plan, drawn]
-        out = self._graph("sample", sample, inputs)(*inputs)
+        out = self._call("sample", sample, [x, plan, drawn])
         parts, total, (knots, eps, clamped, controls) = list(out[:nx]), out[nx], out[nx + 1 :]
         states = [torch.stack(parts, dim=-1).unsqueeze(-2)] if c.keep_states else None
         t = 0
         for length in chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk):
-            inputs = [*parts, total, controls[t : t + length]]
-            out = self._graph(("advance", length), advance, inputs)(*inputs)
+            out = self._call(("advance", length), advance, [*parts, total, controls[t : t + length]])
             parts, total = list(out[:nx]), out[nx]
             if states is not None:
                 states.append(out[nx + 1])
             t += length
-        inputs = [*parts, total, plan, knots, eps, clamped]
-        out = self._graph("finish", finish, inputs)(*inputs)
+        out = self._call("finish", finish, [*parts, total, plan, knots, eps, clamped])
         info = dict(zip(self._info_names, out[3:]))
         kept = None if states is None else torch.cat(states, dim=-2)
         return CommandRun(out[0], out[1], out[2], info, knots, eps, clamped, kept)

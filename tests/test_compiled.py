@@ -1,0 +1,110 @@
+"""The compiled command gives the eager command's numbers; compiling that fails falls back to eager."""
+
+import warnings
+
+import pytest
+import torch
+
+import torch_mppi.compiled as compiled
+from torch_mppi import MPPI, GaussianNoise, swingup_cost
+from torch_mppi.compiled import chunk_lengths
+from torch_mppi.systems import Acrobot, CartPole
+
+F64, F32 = torch.float64, torch.float32
+
+
+def controller(system, dtype, compile, **kwargs):
+    model = system(dtype=dtype)
+    settings = dict(num_samples=32, horizon=4, dt=0.05, control_dt=0.01, integrator="rk4", seed=7)
+    settings.update(kwargs)
+    return model, MPPI(model, swingup_cost(model), GaussianNoise(1, std=3.0, dtype=dtype), compile=compile, **settings)
+
+
+def run(ctrl, x, commands=3):
+    out = []
+    for _ in range(commands):
+        u, info = ctrl.command(x)
+        out.append((u, ctrl.plan.clone(), ctrl.last_samples.cost, info))
+        x = x + 0.01 * ctrl.model.dynamics(x, u)
+    return out
+
+
+def assert_same(a, b, rtol, atol):
+    for (ua, pa, ca, ia), (ub, pb, cb, ib) in zip(a, b):
+        torch.testing.assert_close(ua, ub, rtol=rtol, atol=atol)
+        torch.testing.assert_close(pa, pb, rtol=rtol, atol=atol)
+        torch.testing.assert_close(ca, cb, rtol=rtol, atol=atol)
+        for name in ("ess", "free_energy", "min_cost", "temperature", "nonfinite", "kept_plan", "clamped"):
+            torch.testing.assert_close(getattr(ia, name), getattr(ib, name), rtol=rtol, atol=atol)
+
+
+def test_chunks_are_equal_where_possible():
+    assert chunk_lengths(100, 1) == [10] * 10
+    assert chunk_lengths(10, 4) == [2] * 5
+    assert chunk_lengths(7, 1, chunk=3) == [3, 3, 1]  # 7 is prime: pieces of 3 and a last piece
+    assert chunk_lengths(12, 1, chunk=5) == [4, 4, 4]
+    assert chunk_lengths(3, 1) == [3]
+
+
+def test_staged_command_with_graphs_run_as_python_equals_eager(monkeypatch):
+    """The compiled path's plumbing (stages, chunks, layout, graph reuse, keys) with an identity compiler."""
+    calls = []
+    monkeypatch.setattr(compiled, "compile_graph", lambda fn, inputs: calls.append(len(inputs)) or fn)
+    x = torch.tensor([[0.1, 0.0, -0.2, 0.3], [3.0, 0.5, 0.1, -0.2]], dtype=F64)  # E = 2 episodes
+    _, eager = controller(Acrobot, F64, False, horizon=7, keep_states=True)
+    _, staged = controller(Acrobot, F64, True, horizon=7, keep_states=True, compile_chunk=4)
+    a, b = run(eager, x), run(staged, x)
+    assert_same(a, b, rtol=0, atol=0)
+    assert len(calls) == 4  # sample, two chunk lengths (4 + 3 steps), finish: compiled once, reused
+    assert staged.last_samples.states.shape == eager.last_samples.states.shape == (2, 32, 8, 4)
+    torch.testing.assert_close(staged.last_samples.states, eager.last_samples.states, rtol=0, atol=0)
+    staged.lambda_ = 0.5  # a setting the graphs depend on: they are rebuilt
+    staged.command(x)
+    assert len(calls) == 8
+
+
+def test_compiled_equals_eager_float64_batched_episodes():
+    """E x K rollouts on the fast path (acrobot, RK4, two chunks), to float64 rounding."""
+    x = torch.tensor([[0.1, 0.0, -0.2, 0.3], [3.0, 0.5, 0.1, -0.2]], dtype=F64)
+    _, eager = controller(Acrobot, F64, False)
+    _, fast = controller(Acrobot, F64, True)
+    a, b = run(eager, x), run(fast, x)
+    assert fast.compiled and fast.compile_seconds > 0
+    assert_same(a, b, rtol=1e-9, atol=1e-9)
+
+
+def test_compiled_equals_eager_float32_cartpole():
+    x = torch.tensor([0.2, 0.0, 0.5, 0.1], dtype=F32)
+    _, eager = controller(CartPole, F32, False, integrator="euler", horizon=8, dt=0.02, control_dt=0.02)
+    _, fast = controller(CartPole, F32, True, integrator="euler", horizon=8, dt=0.02, control_dt=0.02)
+    a, b = run(eager, x), run(fast, x)
+    assert fast.compiled
+    assert_same(a, b, rtol=1e-4, atol=1e-4)
+
+
+def test_a_failing_compile_warns_once_and_runs_eagerly(monkeypatch):
+    def broken(fn, inputs):
+        raise RuntimeError("no compiler here")
+
+    monkeypatch.setattr(compiled, "compile_graph", broken)
+    monkeypatch.setattr(compiled, "_warned", False)
+    x = torch.tensor([0.1, 0.0, -0.2, 0.3], dtype=F64)
+    _, eager = controller(Acrobot, F64, False)
+    _, fast = controller(Acrobot, F64, True)
+    with pytest.warns(RuntimeWarning, match="no compiler here"):
+        fast.command(x)
+    assert not fast.compiled
+    _, other = controller(Acrobot, F64, True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the warning is given once per process
+        other.command(x)
+    eager.command(x)
+    assert_same(run(eager, x), run(fast, x), rtol=0, atol=0)
+
+
+def test_environment_switch_turns_compiling_off(monkeypatch):
+    monkeypatch.setenv("TORCH_MPPI_COMPILE", "0")
+    monkeypatch.setattr(compiled, "compile_graph", lambda fn, inputs: pytest.fail("compiled"))
+    _, ctrl = controller(Acrobot, F64, True)
+    ctrl.command(torch.zeros(4, dtype=F64))
+    assert not ctrl.compiled and ctrl.compile_seconds == 0
