@@ -80,7 +80,7 @@ def test_mppi_first_control_approaches_finite_horizon_lqr():
     errors = {}
     for K in (30, 300, 3000, 30000):
         errs = []
-        for seed in range(6):
+        for seed in range(24):  # with 6 seeds the order of K = 3000 and 30000 was down to the noise stream
             ctrl = MPPI(system, cost, GaussianNoise(1, std=std, dtype=F64), num_samples=K, horizon=N, dt=dt,
                         lambda_=lam, temperature="absolute", integrator="euler", keep_nominal=False,
                         keep_zero=False, seed=seed)

@@ -33,7 +33,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi.integrators import EVALUATIONS
-from torch_mppi.systems.base import Components
+from torch_mppi.systems.base import Components, as_numbers
 
 CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
 _warned = False
@@ -48,7 +48,6 @@ class CommandRun:
     u: Tensor
     info: dict[str, Tensor]
     knots: Tensor
-    eps: Tensor
     clamped: Tensor
     states: Tensor | None
 
@@ -56,6 +55,7 @@ class CommandRun:
 INDUCTOR_OPTIONS = {
     "compile_threads": int(os.environ.get("TORCH_MPPI_COMPILE_THREADS", "1")),  # no worker pool to start
     "cpp.vec_isa_ok": True,  # trust the CPU's flags: no probe builds and probe processes on every start
+    "max_fusion_size": 4096,  # fuse a whole chunk of steps into one loop (intermediates stay in registers)
 }
 
 
@@ -71,7 +71,8 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
     from torch.fx.experimental.proxy_tensor import make_fx
     from torch.fx.experimental.symbolic_shapes import ShapeEnv
 
-    graph = make_fx(fn)(*example_inputs)
+    with as_numbers():  # scalar parameters and cost constants become literals of the generated code
+        graph = make_fx(fn)(*example_inputs)
     mode = FakeTensorMode(shape_env=ShapeEnv())
     fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
     options = {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "cpp.vec_isa_ok" or torch.device(
@@ -103,6 +104,16 @@ def _same(a: Any, b: Any) -> bool:
     if isinstance(a, (Tensor, dict)) or isinstance(b, (Tensor, dict)) or type(a) is not type(b):
         return False
     return bool(a == b) if isinstance(a, (int, float, str, bool, type(None), torch.dtype, torch.device)) else False
+
+
+def _k_inside(knots: Tensor) -> Tensor:
+    """``(..., K, N, nu)`` -> ``(N, nu, ..., K)`` (a view)."""
+    return knots.movedim((-2, -1), (0, 1))
+
+
+def _k_outside(knots_t: Tensor) -> Tensor:
+    """``(N, nu, ..., K)`` -> ``(..., K, N, nu)`` (a view)."""
+    return knots_t.movedim((0, 1), (-2, -1))
 
 
 def _stack_states(states: list[Components]) -> Tensor:
@@ -149,13 +160,13 @@ class CommandEngine:
     # -- eager ------------------------------------------------------------------------------------
     def _run_eager(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
         c = self.controller
-        knots, eps, clamped, controls = c.sample(plan, drawn)
+        knots, clamped, controls = c.sample(plan, drawn)
         x0 = c.start(x)
         states = [x0] if c.keep_states else None
         end, total = c.advance(x0, x.new_zeros(x0[0].shape), controls, states)
-        cost, next_plan, u, info = c.finish(end, total, plan, knots, eps, clamped)
+        cost, next_plan, u, info = c.finish(end, total, plan, knots, clamped)
         kept = None if states is None else _stack_states(states)
-        return CommandRun(cost, next_plan, u, info, knots, eps, clamped, kept)
+        return CommandRun(cost, next_plan, u, info, knots, clamped, kept)
 
     # -- compiled ---------------------------------------------------------------------------------
     def _call(self, name: Any, fn: Callable, inputs: list[Tensor]) -> tuple[Tensor, ...]:
@@ -175,12 +186,15 @@ class CommandEngine:
         if self._key is None or not _same(key, self._key):
             self._key, self._graphs = key, {}
         nx = c.model.nx
+        same_layout = c.substeps == 1 and c.interpolation == "hold"  # the controls are the knots
 
         # (the traced functions carry no annotations: a string annotation in a graph defeats the caches)
         def sample(x, plan, drawn):
-            knots, eps, clamped, controls = c.sample(plan, drawn)
+            knots, clamped, controls = c.sample(plan, drawn)
             parts = [p.contiguous() for p in c.start(x)]
-            return (*parts, x.new_zeros(parts[0].shape), knots, eps, clamped, controls)
+            knots_t = _k_inside(knots).contiguous()  # a view when the samples are laid out with K inside
+            extra = () if same_layout else (controls,)
+            return (*parts, x.new_zeros(parts[0].shape), knots_t, clamped, *extra)
 
         def advance(*args):
             states: list[Components] | None = [] if c.keep_states else None
@@ -188,12 +202,14 @@ class CommandEngine:
             return (*end, total) + (() if states is None else (_stack_states(states),))
 
         def finish(*args):
-            cost, next_plan, u, info = c.finish(Components(args[:nx]), *args[nx:])
+            total, plan, knots_t, clamped = args[nx:]
+            cost, next_plan, u, info = c.finish(Components(args[:nx]), total, plan, _k_outside(knots_t), clamped)
             self._info_names = list(info)
             return (cost, next_plan.contiguous(), u.contiguous(), *info.values())
 
         out = self._call("sample", sample, [x, plan, drawn])
-        parts, total, (knots, eps, clamped, controls) = list(out[:nx]), out[nx], out[nx + 1 :]
+        parts, total, knots_t, clamped = list(out[:nx]), out[nx], out[nx + 1], out[nx + 2]
+        controls = knots_t if same_layout else out[nx + 3]
         states = [torch.stack(parts, dim=-1).unsqueeze(-2)] if c.keep_states else None
         t = 0
         for length in chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk):
@@ -202,7 +218,7 @@ class CommandEngine:
             if states is not None:
                 states.append(out[nx + 1])
             t += length
-        out = self._call("finish", finish, [*parts, total, plan, knots, eps, clamped])
+        out = self._call("finish", finish, [*parts, total, plan, knots_t, clamped])
         info = dict(zip(self._info_names, out[3:]))
         kept = None if states is None else torch.cat(states, dim=-2)
-        return CommandRun(out[0], out[1], out[2], info, knots, eps, clamped, kept)
+        return CommandRun(out[0], out[1], out[2], info, _k_outside(knots_t), clamped, kept)

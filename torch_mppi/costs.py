@@ -176,30 +176,38 @@ def _as_weight_matrix(weights: Tensor | Sequence[float], n: int, dtype: torch.dt
     return w
 
 
-def quadratic_terms(W: Tensor) -> list[tuple[int, int, Tensor]]:
+def quadratic_terms(W: Tensor) -> list[tuple[int, int, float]]:
     """The non-zero terms ``(i, j, w)`` (``i <= j``) of ``v^T W v`` for a constant matrix ``W (n, n)``."""
-    n, terms = W.shape[0], []
-    for i in range(n):
-        for j in range(i, n):
-            w = W[i, i] if i == j else W[i, j] + W[j, i]
-            if float(w) != 0.0:
-                terms.append((i, j, w.clone()))
+    w, terms = W.tolist(), []
+    for i in range(len(w)):
+        for j in range(i, len(w)):
+            weight = w[i][i] if i == j else w[i][j] + w[j][i]
+            if weight != 0.0:
+                terms.append((i, j, weight))
     return terms
 
 
-def quadratic_form(terms: Sequence[tuple[int, int, Tensor]], v: Sequence[Tensor]) -> Value:
+def quadratic_form(terms: Sequence[tuple[int, int, float]], v: Sequence[Tensor]) -> Value:
     """``v^T W v`` on components, from :func:`quadratic_terms` of ``W``."""
     total: Value = 0.0
     for i, j, w in terms:
-        total = _add(total, w * (v[i] * v[j]))
+        product = v[i] * v[j]
+        total = _add(total, product * constant(w, product))
     return total
 
 
-def _per_component(value: Tensor) -> list[Tensor | None]:
-    """A constant vector ``(n,)`` as 0-d tensors (``None`` for zeros), or a batched one unbound."""
+def _per_component(value: Tensor) -> list[float | Tensor | None]:
+    """A constant vector ``(n,)`` as floats (``None`` for zeros), or a batched one unbound."""
     if value.ndim == 1:
-        return [None if float(v) == 0.0 else v.clone() for v in value]
+        return [None if v == 0.0 else v for v in value.tolist()]
     return list(value.unbind(-1))
+
+
+def _minus(x: Tensor, c: float | Tensor | None) -> Tensor:
+    """``x - c`` for a constant ``c`` from :func:`_per_component`."""
+    if c is None:
+        return x
+    return x - (constant(c, x) if isinstance(c, float) else c)
 
 
 class QuadraticState(StateCost):
@@ -261,12 +269,10 @@ class EnergyError(StateCost):
         self.system = system
         self.target = float(system.energy(system.upright()))
         self.scale = abs(self.target) if self.target != 0 else 1.0
-        as_t = lambda v: torch.tensor(v, dtype=system.dtype, device=system.device)  # noqa: E731
-        self._target, self._weight = as_t(self.target), as_t(1.0 / self.scale**2)
 
     def value_of(self, x: Components) -> Value:
-        error = self.system.energy_of(x) - self._target
-        return (error * error) * self._weight
+        error = _minus(self.system.energy_of(x), self.target)
+        return (error * error) * constant(1.0 / self.scale**2, error)
 
 
 class TipDistance(StateCost):
@@ -279,7 +285,7 @@ class TipDistance(StateCost):
         self._target = _per_component(self.target)
 
     def value_of(self, x: Components) -> Value:
-        d = [p if t is None else p - t for p, t in zip(self.system.tip_of(x), self._target)]
+        d = [_minus(p, t) for p, t in zip(self.system.tip_of(x), self._target)]
         return d[0] * d[0] + d[1] * d[1]
 
 

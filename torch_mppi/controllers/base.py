@@ -51,15 +51,32 @@ class Diagnostics:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
-@dataclass
 class Samples:
-    """One command's samples: ``knots (..., K, N, nu)`` (clamped), ``eps`` = knots - plan, and the rollout."""
+    """One command's samples: ``knots (..., K, N, nu)`` (clamped), ``eps`` = knots - plan, and the rollout.
 
-    knots: Tensor
-    eps: Tensor
-    cost: Tensor  # (..., K) state part of S
-    states: Tensor | None  # (..., K, T + 1, nx) when kept
-    clamped: Tensor  # (...) share of sampled knot values that hit a bound
+    ``cost (..., K)``: the state part of S; ``states (..., K, T + 1, nx)`` when kept; ``clamped (...)``: share of
+    sampled knot values that hit a bound. ``eps`` is computed from ``knots`` and ``plan`` when first asked for.
+    """
+
+    def __init__(
+        self,
+        knots: Tensor,
+        cost: Tensor,
+        states: Tensor | None,
+        clamped: Tensor,
+        plan: Tensor | None = None,
+        eps: Tensor | None = None,
+    ) -> None:
+        if eps is None and plan is None:
+            raise ValueError("Samples needs the plan or eps")
+        self.knots, self.cost, self.states, self.clamped, self.plan, self._eps = knots, cost, states, clamped, plan, eps
+
+    @property
+    def eps(self) -> Tensor:
+        """``knots - plan``, ``(..., K, N, nu)``."""
+        if self._eps is None:
+            self._eps = self.knots - self.plan.unsqueeze(-3)
+        return self._eps
 
 
 class SamplingController:
@@ -223,9 +240,10 @@ class SamplingController:
         """The new plan from the samples, and this variant's diagnostics."""
         raise NotImplementedError
 
-    def sample(self, plan: Tensor, drawn: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """Stage 1: perturb and clamp the knots. Returns ``knots``, ``eps`` (both ``(..., K, N, nu)``), the
-        clamped share ``(...)`` and the controls at every model step laid out ``(T, nu, ..., K)``."""
+    def sample(self, plan: Tensor, drawn: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """Stage 1: perturb and clamp the knots. Returns ``knots (..., K, N, nu)``, the clamped share ``(...)``
+        and the controls at every model step laid out ``(T, nu, ..., K)`` (a view of ``knots`` when the knots
+        are the controls and :meth:`perturb` lays the samples out with K inside, as MPPI's does)."""
         eps = self.perturb(plan, drawn)
         if self.keep_nominal:
             eps[..., 0, :, :] = 0.0
@@ -236,7 +254,7 @@ class SamplingController:
         clamped = (knots != wanted).to(knots.dtype).mean(dim=(-3, -2, -1))
         controls = self.knots_to_controls(knots)  # (..., K, T, nu)
         layout = (controls.ndim - 2, controls.ndim - 1, *range(controls.ndim - 2))
-        return knots, knots - plan.unsqueeze(-3), clamped, controls.permute(layout).contiguous()
+        return knots, clamped, controls.permute(layout).contiguous()
 
     def start(self, x: Tensor) -> Components:
         """The rollouts' initial state: ``x (..., nx)`` as components of shape ``(..., K)``."""
@@ -249,12 +267,12 @@ class SamplingController:
         return rollout_of(self.model, self.step_of, x, controls, self.cost, self.step_dt, total, states)
 
     def finish(
-        self, x: Components, total: Tensor, plan: Tensor, knots: Tensor, eps: Tensor, clamped: Tensor
+        self, x: Components, total: Tensor, plan: Tensor, knots: Tensor, clamped: Tensor
     ) -> tuple[Tensor, Tensor, Tensor, dict[str, Tensor]]:
         """Stage 3: terminal cost, update, bounds and shift. Returns the costs ``(..., K)``, the next plan
         (shifted), the control to apply ``(..., nu)`` and the variant's diagnostics."""
         cost = finite_or_inf(accumulate(total, self.cost.terminal_of(x), 1.0))
-        samples = Samples(knots=knots, eps=eps, cost=cost, states=None, clamped=clamped)
+        samples = Samples(knots=knots, cost=cost, states=None, clamped=clamped, plan=plan)
         new_plan, info = self.update(plan, samples)
         new_plan = torch.clamp(new_plan, self.u_min, self.u_max)
         return cost, self.shifted(new_plan), new_plan[..., 0, :], info
@@ -271,13 +289,13 @@ class SamplingController:
         """Perturb the plan, clamp, and roll all samples out from ``x`` (eagerly; the plan is unchanged)."""
         if self.plan is None or self.plan.shape[:-2] != x.shape[:-1]:
             self.reset(tuple(x.shape[:-1]))
-        knots, eps, clamped, controls = self.sample(self.plan, self.draw(self.plan))
+        knots, clamped, controls = self.sample(self.plan, self.draw(self.plan))
         x0 = self.start(x)
         states = [x0] if self.keep_states else None
         end, total = self.advance(x0, x.new_zeros(x0[0].shape), controls, states)
         cost = finite_or_inf(accumulate(total, self.cost.terminal_of(end), 1.0))
         kept = None if states is None else torch.stack([s.stack() for s in states], dim=-2)
-        return Samples(knots=knots, eps=eps, cost=cost, states=kept, clamped=clamped)
+        return Samples(knots=knots, cost=cost, states=kept, clamped=clamped, plan=self.plan)
 
     def command(self, x: Tensor) -> tuple[Tensor, Diagnostics]:
         """The control to apply now, ``(..., nu)``, for the state ``x (..., nx)``, and its diagnostics.
@@ -293,8 +311,6 @@ class SamplingController:
         with torch.no_grad():
             run = self.engine.run(x, self.plan, self.draw(self.plan))
         self.kept_plan_count += int(run.info["kept_plan"].sum())
+        self.last_samples = Samples(run.knots, run.cost, run.states, run.clamped, plan=self.plan)
         self.plan = run.plan
-        self.last_samples = Samples(
-            knots=run.knots, eps=run.eps, cost=run.cost, states=run.states, clamped=run.clamped
-        )
         return run.u, Diagnostics(clamped=run.clamped, wall_time=time.perf_counter() - start, **run.info)

@@ -81,9 +81,13 @@ class MPPI(SamplingController):
         self.information_cost = information_cost
         super().__init__(*args, **kwargs)
 
+    def noise_shape(self, plan: Tensor) -> tuple[int, ...]:
+        return (self.horizon, *plan.shape[:-2], self.num_samples)  # sampled (N, ..., K): K inside in memory
+
     def perturb(self, plan: Tensor, drawn: Tensor | None = None) -> Tensor:
         shape = self.noise_shape(plan)
-        return self.noise.transform(shape, self.noise.draw(shape, self.generator) if drawn is None else drawn)
+        z = self.noise.transform(shape, self.noise.draw(shape, self.generator) if drawn is None else drawn)
+        return z.movedim(0, -2)  # (..., K, N, nu)
 
     def compile_key(self) -> tuple:
         return (*super().compile_key(), self.lambda_, self.temperature, self.information_cost)

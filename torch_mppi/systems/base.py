@@ -8,6 +8,7 @@ batch shape ``x.shape[:-1]`` (a parameter of shape ``(E, 1)`` gives one paramete
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 from collections.abc import Callable, Iterable, Sequence
@@ -86,16 +87,31 @@ def pair_forms(cls: type, base: type, pairs: Sequence[tuple[str, str]]) -> None:
 
 
 _constants: dict[tuple, Tensor] = {}
+_as_numbers = False
 
 
-def constant(value: float, like: Tensor) -> Tensor:
+def constant(value: float, like: Tensor) -> Tensor | float:
     """``value`` as a 0-d tensor of ``like``'s dtype and device (kept): in eager code a product with a Python
-    number costs a conversion, about twice the product with a tensor of the right dtype."""
+    number costs a conversion, about twice the product with a tensor of the right dtype. Under
+    :func:`as_numbers` (while a graph is traced for compiling) ``value`` itself, a literal for the compiler."""
+    if _as_numbers:
+        return value
     key = (value, like.dtype, like.device)
     found = _constants.get(key)
     if found is None:
         found = _constants[key] = torch.tensor(value, dtype=like.dtype, device=like.device)
     return found
+
+
+@contextlib.contextmanager
+def as_numbers():
+    """Within: :func:`constant` and :meth:`ControlAffineSystem.coefficients` give Python numbers for scalars."""
+    global _as_numbers
+    before, _as_numbers = _as_numbers, True
+    try:
+        yield
+    finally:
+        _as_numbers = before
 
 
 def wrap_angle(e: Tensor) -> Tensor:
@@ -167,15 +183,17 @@ class ControlAffineSystem:
     def coefficients(self) -> dict[str, Tensor]:
         """Constants derived from the parameters, computed once: tensors of the system's dtype (0-d where the
         parameters are scalars), so that the physics multiplies tensors only (a Python number in an eager
-        product costs a conversion, about twice the product itself).
+        product costs a conversion, about twice the product itself); Python numbers under :func:`as_numbers`.
 
         Parameters must not be changed in place; :meth:`replace` gives a copy with new ones.
         """
         cache = self.__dict__.get("_coefficients")
         if cache is None or cache[0] is not self.params:
-            cache = (self.params, self.derive(**self.params))
+            tensors = self.derive(**self.params)
+            numbers = {k: float(v) if v.ndim == 0 else v for k, v in tensors.items()}
+            cache = (self.params, tensors, numbers)
             self.__dict__["_coefficients"] = cache
-        return cache[1]
+        return cache[2] if _as_numbers else cache[1]
 
     def derive(self, **params: Tensor) -> dict[str, Tensor]:
         """The derived constants of :meth:`coefficients` from the parameters."""
@@ -292,7 +310,10 @@ class ControlAffineSystem:
         """:meth:`state_error` on components; ``goal`` per component (``None`` or ``0.0`` for zero)."""
         out = []
         for xi, g, angle in zip(x, goal, self.angle_mask):
-            e = xi if g is None or (isinstance(g, float) and g == 0.0) else xi - g
+            if g is None or (isinstance(g, float) and g == 0.0):
+                e = xi
+            else:
+                e = xi - (constant(g, xi) if isinstance(g, float) else g)
             out.append(wrap_angle(e) if angle else e)
         return tuple(out)
 
