@@ -189,36 +189,36 @@ class CommandEngine:
         same_layout = c.substeps == 1 and c.interpolation == "hold"  # the controls are the knots
 
         # (the traced functions carry no annotations: a string annotation in a graph defeats the caches)
+        # The rollout's state travels between graphs as one tensor (nx + 1, ..., K): the components and the
+        # running total (fewer inputs and outputs make a call cheaper).
         def sample(x, plan, drawn):
             knots, clamped, controls = c.sample(plan, drawn)
-            parts = [p.contiguous() for p in c.start(x)]
+            x0 = c.start(x)
+            state = torch.stack([*x0, x.new_zeros(x0[0].shape)])
             knots_t = _k_inside(knots).contiguous()  # a view when the samples are laid out with K inside
-            extra = () if same_layout else (controls,)
-            return (*parts, x.new_zeros(parts[0].shape), knots_t, clamped, *extra)
+            return (state, knots_t, clamped) + (() if same_layout else (controls,))
 
-        def advance(*args):
+        def advance(state, controls):
             states: list[Components] | None = [] if c.keep_states else None
-            end, total = c.advance(Components(args[:nx]), args[nx], args[nx + 1], states)
-            return (*end, total) + (() if states is None else (_stack_states(states),))
+            end, total = c.advance(Components(state[:nx].unbind(0)), state[nx], controls, states)
+            return (torch.stack([*end, total]),) + (() if states is None else (_stack_states(states),))
 
-        def finish(*args):
-            total, plan, knots_t, clamped = args[nx:]
-            cost, next_plan, u, info = c.finish(Components(args[:nx]), total, plan, _k_outside(knots_t), clamped)
+        def finish(state, plan, knots_t, clamped):
+            x = Components(state[:nx].unbind(0))
+            cost, next_plan, u, info = c.finish(x, state[nx], plan, _k_outside(knots_t), clamped)
             self._info_names = list(info)
             return (cost, next_plan.contiguous(), u.contiguous(), *info.values())
 
-        out = self._call("sample", sample, [x, plan, drawn])
-        parts, total, knots_t, clamped = list(out[:nx]), out[nx], out[nx + 1], out[nx + 2]
-        controls = knots_t if same_layout else out[nx + 3]
-        states = [torch.stack(parts, dim=-1).unsqueeze(-2)] if c.keep_states else None
+        state, knots_t, clamped, *extra = self._call("sample", sample, [x, plan, drawn])
+        controls = knots_t if same_layout else extra[0]
+        states = [_stack_states([Components(state[:nx].unbind(0))])] if c.keep_states else None
         t = 0
         for length in chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk):
-            out = self._call(("advance", length), advance, [*parts, total, controls[t : t + length]])
-            parts, total = list(out[:nx]), out[nx]
+            state, *kept = self._call(("advance", length), advance, [state, controls[t : t + length]])
             if states is not None:
-                states.append(out[nx + 1])
+                states.append(kept[0])
             t += length
-        out = self._call("finish", finish, [*parts, total, plan, knots_t, clamped])
+        out = self._call("finish", finish, [state, plan, knots_t, clamped])
         info = dict(zip(self._info_names, out[3:]))
         kept = None if states is None else torch.cat(states, dim=-2)
         return CommandRun(out[0], out[1], out[2], info, _k_outside(knots_t), clamped, kept)

@@ -56,14 +56,12 @@ class Acrobot(TwoDofMechanism):
         }
 
     @staticmethod
-    def _q12(x: Components) -> Tensor:
-        return x.cached("q1+q2", lambda: x[0] + x[2])
+    def _sin12(x: Components) -> Tensor:
+        return x.sin_cos_sum(0, 2)[0]
 
-    def _sin12(self, x: Components) -> Tensor:
-        return x.cached("sin(q1+q2)", lambda: torch.sin(self._q12(x)))
-
-    def _cos12(self, x: Components) -> Tensor:
-        return x.cached("cos(q1+q2)", lambda: torch.cos(self._q12(x)))
+    @staticmethod
+    def _cos12(x: Components) -> Tensor:
+        return x.sin_cos_sum(0, 2)[1]
 
     def mass_matrix_of(self, x: Components) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         """Entries ``(M11, M12, M21, M22)`` of ``M(q)``, computed once per state."""

@@ -53,6 +53,19 @@ class Components(tuple):
     def cos(self, i: int) -> Tensor:
         return self.cached(("cos", i), lambda: torch.cos(self[i]))
 
+    def sin_cos_sum(self, i: int, j: int) -> tuple[Tensor, Tensor]:
+        """``sin(x_i + x_j)`` and ``cos(x_i + x_j)``: in compiled code from the sines and cosines of ``x_i`` and
+        ``x_j`` (two sines fewer per state), eagerly from the sum (fewer operations)."""
+
+        def compute():
+            if _as_numbers:
+                si, ci, sj, cj = self.sin(i), self.cos(i), self.sin(j), self.cos(j)
+                return si * cj + ci * sj, ci * cj - si * sj
+            total = self[i] + self[j]
+            return torch.sin(total), torch.cos(total)
+
+        return self.cached(("sin_cos_sum", i, j), compute)
+
 
 def as_components(x: Tensor | Sequence[Tensor]) -> Components:
     """``x`` as :class:`Components` (a tensor ``(..., n)`` is split along its last dimension)."""
