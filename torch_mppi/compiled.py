@@ -96,14 +96,14 @@ def chunk_lengths(steps: int, evaluations: int, chunk: int | None = None) -> lis
     return [chunk] * full + ([rest] if rest else [])
 
 
-def _same(a: Any, b: Any) -> bool:
-    if isinstance(a, tuple) and isinstance(b, tuple):
-        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
-    if a is b:
-        return True
-    if isinstance(a, (Tensor, dict)) or isinstance(b, (Tensor, dict)) or type(a) is not type(b):
+_PLAIN = (int, float, str, bool, type(None), torch.dtype, torch.device, torch.Size)
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    """Equal keys: tensors, dicts and other objects by identity, plain values by value."""
+    if len(a) != len(b):
         return False
-    return bool(a == b) if isinstance(a, (int, float, str, bool, type(None), torch.dtype, torch.device)) else False
+    return all(x is y or (type(x) in _PLAIN and type(x) is type(y) and x == y) for x, y in zip(a, b))
 
 
 def _k_inside(knots: Tensor) -> Tensor:
@@ -182,7 +182,7 @@ class CommandEngine:
 
     def _run_compiled(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
         c = self.controller
-        key = (tuple(x.shape), x.dtype, x.device, tuple(drawn.shape), drawn.dtype, c.compile_key())
+        key = (x.shape, x.dtype, x.device, drawn.shape, drawn.dtype, *c.compile_key())
         if self._key is None or not _same(key, self._key):
             self._key, self._graphs = key, {}
         nx = c.model.nx

@@ -97,12 +97,9 @@ class MPPI(SamplingController):
         if self.temperature == "absolute":
             return torch.full(cost.shape[:-1], self.lambda_, dtype=cost.dtype, device=cost.device)
         finite = torch.isfinite(cost)
-        big = torch.finfo(cost.dtype).max
-        lowest = torch.where(finite, cost, torch.full_like(cost, big)).amin(-1)
-        # median of the finite costs: non-finite ones sort last, so take the middle of the finite count
-        ordered = torch.where(finite, cost, torch.full_like(cost, big)).sort(-1).values
-        count = finite.sum(-1).clamp(min=1)
-        median = ordered.gather(-1, ((count - 1) // 2).unsqueeze(-1)).squeeze(-1)
+        lowest = torch.where(finite, cost, torch.full_like(cost, torch.finfo(cost.dtype).max)).amin(-1)
+        # the (lower) median of the finite costs: non-finite ones are left out as NaN
+        median = torch.where(finite, cost, torch.full_like(cost, float("nan"))).nanmedian(-1).values
         spread = torch.where(finite.any(-1), median - lowest, torch.ones_like(lowest))
         return self.lambda_ * spread.clamp(min=1e-6)
 
