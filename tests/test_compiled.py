@@ -108,3 +108,18 @@ def test_environment_switch_turns_compiling_off(monkeypatch):
     _, ctrl = controller(Acrobot, F64, True)
     ctrl.command(torch.zeros(4, dtype=F64))
     assert not ctrl.compiled and ctrl.compile_seconds == 0
+
+
+def test_compiled_closed_loop_follows_the_eager_one():
+    """simulate() compiles the plant's step when the controller is compiled; the plant's parameters are inputs."""
+    from torch_mppi import mismatched, simulate
+
+    model, eager = controller(Acrobot, F64, False)
+    _, fast = controller(Acrobot, F64, True)
+    plant = mismatched(model, 0.1, mode="uniform", batch_shape=(2,), generator=torch.Generator().manual_seed(1))
+    x0 = model.hanging().expand(2, 4).contiguous()
+    a = simulate(eager, plant, x0, duration=0.1, control_noise_std=1.0, process_noise_std=0.1)
+    b = simulate(fast, plant, x0, duration=0.1, control_noise_std=1.0, process_noise_std=0.1)
+    assert b.compile_seconds > fast.compile_seconds > 0
+    torch.testing.assert_close(b.states, a.states, rtol=1e-9, atol=1e-9)
+    torch.testing.assert_close(b.costs, a.costs, rtol=1e-9, atol=1e-9)

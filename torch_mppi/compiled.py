@@ -22,6 +22,7 @@ compiler, an unsupported operation), a warning is given once and the command run
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 import warnings
@@ -59,9 +60,11 @@ INDUCTOR_OPTIONS = {
 }
 
 
-def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Tensor]) -> Callable:
+def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Tensor], numbers: bool = True
+                  ) -> Callable:
     """``fn`` (tensors in, a tuple of tensors out) traced at ``example_inputs`` and compiled by TorchInductor.
 
+    ``numbers``: trace under :func:`~torch_mppi.systems.base.as_numbers` (scalar coefficients become literals).
     The example inputs are handed to the compiler as fake tensors with a shape environment, which lets
     TorchInductor's on-disk caches (FX graph, AOTAutograd) serve a later process.
     """
@@ -71,7 +74,7 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
     from torch.fx.experimental.proxy_tensor import make_fx
     from torch.fx.experimental.symbolic_shapes import ShapeEnv
 
-    with as_numbers():  # scalar parameters and cost constants become literals of the generated code
+    with as_numbers() if numbers else contextlib.nullcontext():  # scalars become literals of the generated code
         graph = make_fx(fn)(*example_inputs)
     mode = FakeTensorMode(shape_env=ShapeEnv())
     fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
@@ -79,6 +82,45 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
         example_inputs[0].device).type == "cpu"}
     with torch._inductor.config.patch(options):
         return torch._inductor.compile(graph, fake)
+
+
+def warn_once(exc: Exception) -> None:
+    """The one warning of a process about compiled code that failed (and runs eagerly instead)."""
+    global _warned
+    if not _warned:
+        _warned = True
+        warnings.warn(
+            f"torch_mppi: the compiled command failed ({type(exc).__name__}: {exc}); running it eagerly",
+            RuntimeWarning,
+            stacklevel=5,
+        )
+
+
+class CompiledFunction:
+    """``fn(*tensors) -> tuple of tensors`` compiled at the first call with each input signature (shapes,
+    dtypes), eager where compiling fails; ``numbers`` as in :func:`compile_graph`."""
+
+    def __init__(self, fn: Callable[..., tuple[Tensor, ...]], numbers: bool = True) -> None:
+        self.fn, self.numbers = fn, numbers
+        self.graphs: dict[tuple, Callable] = {}
+        self.compile_seconds = 0.0
+        self.failed = False
+
+    def __call__(self, *args: Tensor) -> tuple[Tensor, ...]:
+        if not self.failed and os.environ.get("TORCH_MPPI_COMPILE", "1") != "0":
+            args = tuple(t if t.is_contiguous() else t.contiguous() for t in args)
+            key = tuple((t.shape, t.dtype, t.device) for t in args)
+            try:
+                graph = self.graphs.get(key)
+                if graph is None:
+                    start = time.perf_counter()
+                    graph = self.graphs[key] = compile_graph(self.fn, list(args), self.numbers)
+                    self.compile_seconds += time.perf_counter() - start
+                return graph(*args)
+            except Exception as exc:  # noqa: BLE001 - any failure to compile or run compiled code
+                self.failed = True
+                warn_once(exc)
+        return self.fn(*args)
 
 
 def chunk_lengths(steps: int, evaluations: int, chunk: int | None = None) -> list[int]:
@@ -147,15 +189,8 @@ class CommandEngine:
         return self._run_eager(x, plan, drawn)
 
     def _fall_back(self, exc: Exception) -> None:
-        global _warned
         self.failed = True
-        if not _warned:
-            _warned = True
-            warnings.warn(
-                f"torch_mppi: the compiled command failed ({type(exc).__name__}: {exc}); running it eagerly",
-                RuntimeWarning,
-                stacklevel=4,
-            )
+        warn_once(exc)
 
     # -- eager ------------------------------------------------------------------------------------
     def _run_eager(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:

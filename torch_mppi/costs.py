@@ -19,7 +19,7 @@ from torch import Tensor
 
 from torch_mppi._checks import one_of
 from torch_mppi.lqr import upright_lqr_value
-from torch_mppi.systems.base import Components, ControlAffineSystem, constant, pair_forms
+from torch_mppi.systems.base import Components, ControlAffineSystem, broadcast_shapes, constant, pair_forms
 
 STAGES = ("running", "terminal", "both")
 Value = Tensor | float  # a cost value on components: a tensor, or 0.0 for "nothing"
@@ -27,7 +27,7 @@ Value = Tensor | float  # a cost value on components: a tensor, or 0.0 for "noth
 
 def _batch(value: Value, shape: torch.Size, like: Tensor) -> Tensor:
     if isinstance(value, Tensor):
-        return value.expand(torch.broadcast_shapes(value.shape, shape))
+        return value.expand(broadcast_shapes(value.shape, shape))
     return torch.full(shape, float(value), dtype=like.dtype, device=like.device)
 
 
@@ -49,7 +49,7 @@ class Cost:
     def running(self, x: Tensor, u: Tensor) -> Tensor:
         """Running cost ``q(x, u)``: ``(..., nx), (..., nu)`` -> ``(...)``."""
         value = self.running_of(Components.of(x), u.unbind(-1))
-        return _batch(value, torch.broadcast_shapes(x.shape[:-1], u.shape[:-1]), x)
+        return _batch(value, broadcast_shapes(x.shape[:-1], u.shape[:-1]), x)
 
     def terminal(self, x: Tensor) -> Tensor:
         """Terminal cost ``phi(x)``: ``(..., nx)`` -> ``(...)``."""
@@ -65,7 +65,7 @@ class Cost:
 
     def _running_derived(self, running_of: Callable, x: Tensor, u: Tensor) -> Tensor:
         value = running_of(Components.of(x), u.unbind(-1))
-        return _batch(value, torch.broadcast_shapes(x.shape[:-1], u.shape[:-1]), x)
+        return _batch(value, broadcast_shapes(x.shape[:-1], u.shape[:-1]), x)
 
     def _terminal_derived(self, terminal_of: Callable, x: Tensor) -> Tensor:
         return _batch(terminal_of(Components.of(x)), x.shape[:-1], x)

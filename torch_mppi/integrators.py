@@ -14,7 +14,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi._checks import one_of
-from torch_mppi.systems.base import Components, ControlAffineSystem
+from torch_mppi.systems.base import Components, ControlAffineSystem, broadcast_shapes
 
 Integrator = Callable[[ControlAffineSystem, Tensor, Tensor, float], Tensor]
 Step = Callable[[ControlAffineSystem, Components, Sequence[Tensor], float], Components]
@@ -54,7 +54,7 @@ def rk4_of(system: ControlAffineSystem, x: Components, u: Sequence[Tensor], dt: 
 
 def _on_tensors(step: Step) -> Integrator:
     def integrate(system: ControlAffineSystem, x: Tensor, u: Tensor, dt: float) -> Tensor:
-        shape = torch.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        shape = broadcast_shapes(x.shape[:-1], u.shape[:-1])
         out = step(system, Components.of(x), u.unbind(-1), dt)
         return torch.stack([c.expand(shape) for c in out], dim=-1)
 

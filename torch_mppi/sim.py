@@ -15,6 +15,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
+from torch_mppi.compiled import CompiledFunction
 from torch_mppi.controllers.base import Diagnostics, SamplingController
 from torch_mppi.integrators import rk4
 from torch_mppi.systems.base import ControlAffineSystem
@@ -41,6 +42,7 @@ class Episode:
     compute_time: Tensor = field(default_factory=lambda: torch.zeros(0))
     dt: float = 0.01
     kept_plan_count: int = 0
+    compile_seconds: float = 0.0
 
 
 def mismatched(
@@ -88,6 +90,7 @@ def simulate(
     seed: int = 0,
     observers: Sequence[Observer] = (),
     progress: Callable[[int, int], None] | None = None,
+    compile: bool | None = None,
 ) -> Episode:
     """Run one (or a batch of) closed-loop episode(s) of ``duration`` seconds at control period ``dt``.
 
@@ -102,6 +105,10 @@ def simulate(
         observers: called after each step as ``observer(step, x_next, u, diagnostics, controller)``; they
             watch the loop and never steer it (a recorder, a progress bar).
         progress: called as ``progress(step, total)`` after each step.
+        compile: compile the plant's step and the episode's cost (:mod:`torch_mppi.compiled`); by default
+            when the controller's command is compiled. The plant's parameters are inputs of the compiled
+            step, so one compilation serves every plant of the same shapes. Compile time is in the episode's
+            ``compile_seconds`` (with the controller's).
     """
     dt = controller.control_dt if dt is None else _checks.positive("dt", dt)
     _checks.positive("duration", duration)
@@ -119,18 +126,34 @@ def simulate(
     diags: dict[str, list[Tensor]] = {}
     h = dt / substeps
     vel = list(plant.velocity_index)
+    names = list(plant.params)
+
+    def plant_step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor, *params: Tensor) -> tuple[Tensor, Tensor]:
+        model = plant.replace(**dict(zip(names, params))) if params else plant
+        x_next = x
+        for _ in range(substeps):
+            x_next = rk4(model, x_next, u_plant, h)
+        if w.numel():
+            x_next = x_next.index_add(-1, torch.tensor(vel, device=x.device), w)
+        return x_next, controller.cost.running(x_next, u)
+
+    compiled_step = CompiledFunction(plant_step, numbers=False)
+    if compile is None:
+        compile = bool(getattr(controller, "compiled", False))
+    no_noise = x.new_zeros(0)
     for k in range(steps):
         u, info = controller.command(x)
         noise = control_noise_std * torch.randn(u.shape, generator=gen, dtype=u.dtype, device=u.device)
         u_plant = u + noise
-        x_next = x
-        for _ in range(substeps):
-            x_next = rk4(plant, x_next, u_plant, h)
+        w = no_noise
         if process_noise_std > 0 and vel:
             w = torch.randn(x.shape[:-1] + (len(vel),), generator=gen, dtype=x.dtype, device=x.device)
-            x_next = x_next.clone()
-            x_next[..., vel] += process_noise_std * dt**0.5 * w
-        costs.append(controller.cost.running(x_next, u))
+            w = (process_noise_std * dt**0.5) * w
+        if compile:
+            x_next, cost = compiled_step(x, u, u_plant, w, *plant.params.values())
+        else:
+            x_next, cost = plant_step(x, u, u_plant, w)
+        costs.append(cost)
         commands.append(u)
         applied.append(u_plant)
         times.append(info.wall_time)
@@ -153,4 +176,5 @@ def simulate(
         compute_time=torch.tensor(times, dtype=torch.float64),
         dt=dt,
         kept_plan_count=controller.kept_plan_count,
+        compile_seconds=getattr(controller, "compile_seconds", 0.0) + compiled_step.compile_seconds,
     )

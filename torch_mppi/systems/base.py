@@ -67,6 +67,11 @@ class Components(tuple):
         return self.cached(("sin_cos_sum", i, j), compute)
 
 
+def broadcast_shapes(a: Sequence[int], b: Sequence[int]) -> torch.Size:
+    """``torch.broadcast_shapes(a, b)``, without its cost when the shapes are equal (the common case)."""
+    return torch.Size(a) if tuple(a) == tuple(b) else torch.broadcast_shapes(a, b)
+
+
 def as_components(x: Tensor | Sequence[Tensor]) -> Components:
     """``x`` as :class:`Components` (a tensor ``(..., n)`` is split along its last dimension)."""
     if isinstance(x, Components):
@@ -202,11 +207,13 @@ class ControlAffineSystem:
         """
         cache = self.__dict__.get("_coefficients")
         if cache is None or cache[0] is not self.params:
-            tensors = self.derive(**self.params)
-            numbers = {k: float(v) if v.ndim == 0 else v for k, v in tensors.items()}
-            cache = (self.params, tensors, numbers)
+            cache = [self.params, self.derive(**self.params), None]
             self.__dict__["_coefficients"] = cache
-        return cache[2] if _as_numbers else cache[1]
+        if not _as_numbers:
+            return cache[1]
+        if cache[2] is None:
+            cache[2] = {k: float(v) if v.ndim == 0 else v for k, v in cache[1].items()}
+        return cache[2]
 
     def derive(self, **params: Tensor) -> dict[str, Tensor]:
         """The derived constants of :meth:`coefficients` from the parameters."""
@@ -254,7 +261,7 @@ class ControlAffineSystem:
 
     def _dynamics_derived(self, derivative: Callable, x: Tensor, u: Tensor) -> Tensor:
         xdot = derivative(Components.of(x), u.unbind(-1))
-        shape = torch.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        shape = broadcast_shapes(x.shape[:-1], u.shape[:-1])
         return torch.stack([d.expand(shape) for d in xdot], dim=-1)
 
     def _derivative_derived(self, dynamics: Callable, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
@@ -316,7 +323,7 @@ class ControlAffineSystem:
     def state_error(self, x: Tensor, goal: Tensor) -> Tensor:
         """``x - goal`` with angle components wrapped to ``[-pi, pi)``: ``(..., nx)``."""
         goal_t = torch.as_tensor(goal, dtype=x.dtype, device=x.device)
-        shape = torch.broadcast_shapes(x.shape, goal_t.shape)
+        shape = broadcast_shapes(x.shape, goal_t.shape)
         return torch.stack([e.expand(shape[:-1]) for e in self.state_error_of(Components.of(x), goal_t.unbind(-1))], -1)
 
     def state_error_of(self, x: Components, goal: Sequence[Tensor | float | None]) -> tuple[Tensor, ...]:
