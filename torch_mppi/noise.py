@@ -1,11 +1,50 @@
-"""How MPPI's perturbations are sampled: zero-mean Gaussian ``eps ~ N(0, Sigma)`` per step and control."""
+"""How MPPI's perturbations are sampled: zero-mean Gaussian ``eps ~ N(0, Sigma)`` per step and control.
+
+Sampling is split in two, so that the random numbers of a compiled command are the eager command's:
+:meth:`GaussianNoise.draw` takes what is needed from a ``torch.Generator`` (eagerly) and
+:meth:`GaussianNoise.transform` turns it into perturbations with plain tensor operations (compilable).
+With ``rng="counter"`` (the default) the draw is one 32-bit key and the normals are computed from it by a
+counter-based generator (a 32-bit integer hash of each element's index, then Box-Muller): cheap, parallel,
+and identical in eager and compiled code. ``rng="torch"`` draws the normals with ``torch.randn`` instead.
+"""
 
 from __future__ import annotations
+
+import math
 
 import torch
 from torch import Tensor
 
-from torch_mppi._checks import positive_definite
+from torch_mppi._checks import one_of, positive_definite
+
+_M1, _M2 = 0x7FEB352D, 0x846CA68B - (1 << 32)  # the multipliers of the "lowbias32" hash, as int32
+
+
+def _hash32(h: Tensor) -> Tensor:
+    """Chris Wellons' lowbias32 integer hash on int32 tensors (wrapping products, logical shifts)."""
+    h = h ^ ((h >> 16) & 0xFFFF)
+    h = h * _M1
+    h = h ^ ((h >> 15) & 0x1FFFF)
+    h = h * _M2
+    return h ^ ((h >> 16) & 0xFFFF)
+
+
+def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
+    """``count`` standard normals from the int32 ``key`` (0-d): Box-Muller on hashed element indices.
+
+    Element ``i < n = ceil(count / 2)`` is ``r_i cos(a_i)`` and element ``n + i`` is ``r_i sin(a_i)``, with
+    ``r = sqrt(-2 log u1)``, ``a = 2 pi u2`` and ``u1, u2`` the 24-bit uniforms in ``(0, 1)`` of
+    ``hash(hash(i) ^ key)`` and ``hash(hash(n + i) ^ key)``. Hashing the index before the key is mixed in keeps
+    two keys that differ in a few low bits from giving the same numbers in another order (as ``hash(i ^ key)``
+    would: ``{i ^ key}`` is then the same set of indices).
+    """
+    n = (count + 1) // 2
+    index = torch.arange(2 * n, dtype=torch.int32, device=key.device)
+    bits = (_hash32(_hash32(index) ^ key) >> 8) & 0xFFFFFF
+    uniform = bits.to(dtype) * 2.0**-24 + 2.0**-25
+    radius = torch.sqrt(-2.0 * torch.log(uniform[:n]))
+    angle = (2 * math.pi) * uniform[n:]
+    return torch.cat((radius * torch.cos(angle), radius * torch.sin(angle)))[:count]
 
 
 class GaussianNoise:
@@ -14,7 +53,8 @@ class GaussianNoise:
     Give exactly one of: ``std`` (a scalar or ``(nu,)``: diagonal ``Sigma = diag(std^2)``), a full positive
     definite ``sigma``, or a ``factor`` ``L (nu, m)`` for ``Sigma = L L^T`` that may be singular (``m < nu``:
     e.g. the same scalar sample on two joints, ``L = [[s], [s]]``; then :attr:`precision` is the
-    pseudo-inverse). Samples are ``L z`` with ``z ~ N(0, I_m)``; ``L`` is the Cholesky factor for ``std``/``sigma``.
+    pseudo-inverse). Samples are ``L z`` with ``z ~ N(0, I_m)``; ``L`` is the Cholesky factor for ``std``/``sigma``;
+    ``rng`` says how ``z`` is drawn (``"counter"`` or ``"torch"``, see the module's docstring).
     """
 
     def __init__(
@@ -25,12 +65,15 @@ class GaussianNoise:
         factor: Tensor | None = None,
         dtype: torch.dtype | None = None,
         device: torch.device | str | None = None,
+        rng: str = "counter",
     ) -> None:
         dtype = dtype or torch.get_default_dtype()
         if sum(v is not None for v in (std, sigma, factor)) != 1:
             raise ValueError("GaussianNoise takes exactly one of std (diagonal), sigma (full) or factor (low rank)")
         self.nu = nu
+        self.rng = one_of("rng", rng, ("counter", "torch"))
         self.low_rank = factor is not None
+        self._std: float | Tensor | None = None
         if factor is not None:
             factor = torch.as_tensor(factor, dtype=dtype, device=device)
             if factor.ndim != 2 or factor.shape[0] != nu or not bool(torch.isfinite(factor).all()):
@@ -50,17 +93,41 @@ class GaussianNoise:
         self.sigma = sigma
         self.chol = positive_definite("noise sigma", sigma)
         self.precision = torch.cholesky_inverse(self.chol)  # Sigma^-1
+        diagonal = bool(torch.equal(self.chol, torch.diag(torch.diagonal(self.chol))))
+        std_d = torch.diagonal(self.chol).clone()
+        self._std = (float(std_d[0]) if nu == 1 else std_d) if diagonal else None
+
+    @property
+    def rank(self) -> int:
+        """``m``, the number of standard normals behind each perturbation (``nu`` unless a low-rank factor)."""
+        return self.chol.shape[-1]
+
+    def draw(self, shape: tuple[int, ...], generator: torch.Generator | None = None) -> Tensor:
+        """What :meth:`transform` needs from ``generator`` for perturbations of shape ``(*shape, nu)``."""
+        if self.rng == "counter":
+            device = self.sigma.device
+            return torch.randint(-(2**31), 2**31 - 1, (), generator=generator, dtype=torch.int32, device=device)
+        return torch.randn(*shape, self.rank, generator=generator, dtype=self.sigma.dtype, device=self.sigma.device)
+
+    def transform(self, shape: tuple[int, ...], drawn: Tensor) -> Tensor:
+        """Perturbations ``(*shape, nu)`` from what :meth:`draw` returned."""
+        if self.rng == "counter":
+            count = math.prod(shape) * self.rank
+            z = counter_normal(count, drawn, self.sigma.dtype).reshape(*shape, self.rank)
+        else:
+            z = drawn
+        return z * self._std if self._std is not None else z @ self.chol.T
 
     def sample(self, shape: tuple[int, ...], generator: torch.Generator | None = None) -> Tensor:
         """One tensor of perturbations of shape ``(*shape, nu)``, e.g. ``(K, T, nu)``."""
-        m = self.chol.shape[-1]
-        z = torch.randn(*shape, m, generator=generator, dtype=self.sigma.dtype, device=self.sigma.device)
-        return z @ self.chol.T
+        return self.transform(shape, self.draw(shape, generator))
 
     def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> GaussianNoise:
         if self.low_rank:
-            return GaussianNoise(self.nu, factor=self.chol.to(device=device, dtype=dtype), dtype=dtype, device=device)
-        return GaussianNoise(self.nu, sigma=self.sigma.to(device=device, dtype=dtype), dtype=dtype, device=device)
+            factor = self.chol.to(device=device, dtype=dtype)
+            return GaussianNoise(self.nu, factor=factor, dtype=dtype, device=device, rng=self.rng)
+        return GaussianNoise(self.nu, sigma=self.sigma.to(device=device, dtype=dtype), dtype=dtype, device=device,
+                             rng=self.rng)
 
 
 class WienerProcess:

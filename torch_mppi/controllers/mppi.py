@@ -69,21 +69,25 @@ class MPPI(SamplingController):
         self.last_updated_plan: Tensor | None = None  # (..., N, nu) the last update, before clamping and shift
         super().__init__(*args, **kwargs)
 
-    def perturb(self, plan: Tensor) -> Tensor:
-        shape = (*plan.shape[:-2], self.num_samples, self.horizon)
-        return self.noise.sample(shape, self.generator)
+    def noise_shape(self, plan: Tensor) -> tuple[int, ...]:
+        return (self.horizon, *plan.shape[:-2], self.num_samples)  # sampled (N, ..., K): K inside in memory
+
+    def perturb(self, plan: Tensor, drawn: Tensor | None = None) -> Tensor:
+        shape = self.noise_shape(plan)
+        z = self.noise.transform(shape, self.noise.draw(shape, self.generator) if drawn is None else drawn)
+        return z.movedim(0, -2)  # (..., K, N, nu)
+
+    def compile_key(self) -> tuple:
+        return (*super().compile_key(), self.lambda_, self.temperature, self.information_cost)
 
     def temperature_of(self, cost: Tensor) -> Tensor:
         """The lambda of this command, ``(...)``."""
         if self.temperature == "absolute":
             return torch.full(cost.shape[:-1], self.lambda_, dtype=cost.dtype, device=cost.device)
         finite = torch.isfinite(cost)
-        big = torch.finfo(cost.dtype).max
-        lowest = torch.where(finite, cost, torch.full_like(cost, big)).amin(-1)
-        # median of the finite costs: non-finite ones sort last, so take the middle of the finite count
-        ordered = torch.where(finite, cost, torch.full_like(cost, big)).sort(-1).values
-        count = finite.sum(-1).clamp(min=1)
-        median = ordered.gather(-1, ((count - 1) // 2).unsqueeze(-1)).squeeze(-1)
+        lowest = torch.where(finite, cost, torch.full_like(cost, torch.finfo(cost.dtype).max)).amin(-1)
+        # the (lower) median of the finite costs: non-finite ones are left out as NaN
+        median = torch.where(finite, cost, torch.full_like(cost, float("nan"))).nanmedian(-1).values
         spread = torch.where(finite.any(-1), median - lowest, torch.ones_like(lowest))
         return self.lambda_ * spread.clamp(min=1e-6)
 

@@ -8,19 +8,143 @@ batch shape ``x.shape[:-1]`` (a parameter of shape ``(E, 1)`` gives one paramete
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
-from typing import ClassVar
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, ClassVar
 
 import torch
 from torch import Tensor
 
 
+class Components(tuple):
+    """The components ``(x_0, ..., x_{n-1})`` of a batch of states, each a tensor of the batch shape.
+
+    The physics is written on components: the fast rollout keeps every component as its own tensor whose inner
+    (contiguous) dimension is the sample, and :meth:`cached` lets the costs and the dynamics evaluated at the
+    same state share intermediate terms (sines, the mass matrix) instead of computing them twice.
+    """
+
+    def __new__(cls, parts: Iterable[Tensor]) -> Components:
+        self = super().__new__(cls, parts)
+        self.memo: dict[Any, Any] = {}
+        return self
+
+    @classmethod
+    def of(cls, x: Tensor) -> Components:
+        """The components of ``x (..., n)``."""
+        return cls(x.unbind(-1))
+
+    def stack(self) -> Tensor:
+        """Back to one tensor ``(..., n)``."""
+        return torch.stack(tuple(self), dim=-1)
+
+    def cached(self, key: Any, compute: Callable[[], Any]) -> Any:
+        """``compute()`` once per state: the value is kept under ``key`` for every later caller."""
+        memo = self.memo
+        if key not in memo:
+            memo[key] = compute()
+        return memo[key]
+
+    def sin(self, i: int) -> Tensor:
+        return self.cached(("sin", i), lambda: torch.sin(self[i]))
+
+    def cos(self, i: int) -> Tensor:
+        return self.cached(("cos", i), lambda: torch.cos(self[i]))
+
+    def sin_cos_sum(self, i: int, j: int) -> tuple[Tensor, Tensor]:
+        """``sin(x_i + x_j)`` and ``cos(x_i + x_j)``: in compiled code from the sines and cosines of ``x_i`` and
+        ``x_j`` (two sines fewer per state), eagerly from the sum (fewer operations)."""
+
+        def compute():
+            if _as_numbers:
+                si, ci, sj, cj = self.sin(i), self.cos(i), self.sin(j), self.cos(j)
+                return si * cj + ci * sj, ci * cj - si * sj
+            total = self[i] + self[j]
+            return torch.sin(total), torch.cos(total)
+
+        return self.cached(("sin_cos_sum", i, j), compute)
+
+
+def broadcast_shapes(a: Sequence[int], b: Sequence[int]) -> torch.Size:
+    """``torch.broadcast_shapes(a, b)``, without its cost when the shapes are equal (the common case)."""
+    return torch.Size(a) if tuple(a) == tuple(b) else torch.broadcast_shapes(a, b)
+
+
+def as_components(x: Tensor | Sequence[Tensor]) -> Components:
+    """``x`` as :class:`Components` (a tensor ``(..., n)`` is split along its last dimension)."""
+    if isinstance(x, Components):
+        return x
+    return Components.of(x) if isinstance(x, Tensor) else Components(x)
+
+
+def pair_forms(cls: type, base: type, pairs: Sequence[tuple[str, str]]) -> None:
+    """Make the most derived of two forms of a method win (``__init_subclass__`` helper).
+
+    For each ``(tensor_form, component_form)`` pair: a class that defines one form and not the other gets the
+    other derived from the one it defines (``base`` holds the derivations as ``_<name>_derived(self, source,
+    *args)``, ``source`` the bound method to derive from).
+    """
+    own = cls.__dict__
+
+    def derive(name: str, source: Callable) -> Callable:
+        derived = getattr(base, f"_{name}_derived")
+
+        def method(self, *args):
+            return derived(self, source.__get__(self), *args)
+
+        method.__name__, method.__doc__ = name, getattr(base, name).__doc__
+        return method
+
+    for a, b in pairs:
+        if a in own and b not in own:
+            setattr(cls, b, derive(b, own[a]))
+        elif b in own and a not in own:
+            setattr(cls, a, derive(a, own[b]))
+
+
+_constants: dict[tuple, Tensor] = {}
+_as_numbers = False
+
+
+def constant(value: float, like: Tensor) -> Tensor | float:
+    """``value`` as a 0-d tensor of ``like``'s dtype and device (kept): in eager code a product with a Python
+    number costs a conversion, about twice the product with a tensor of the right dtype. Under
+    :func:`as_numbers` (while a graph is traced for compiling) ``value`` itself, a literal for the compiler."""
+    if _as_numbers:
+        return value
+    key = (value, like.dtype, like.device)
+    found = _constants.get(key)
+    if found is None:
+        found = _constants[key] = torch.tensor(value, dtype=like.dtype, device=like.device)
+    return found
+
+
+@contextlib.contextmanager
+def as_numbers():
+    """Within: :func:`constant` and :meth:`ControlAffineSystem.coefficients` give Python numbers for scalars."""
+    global _as_numbers
+    before, _as_numbers = _as_numbers, True
+    try:
+        yield
+    finally:
+        _as_numbers = before
+
+
+def wrap_angle(e: Tensor) -> Tensor:
+    """``e`` wrapped to ``[-pi, pi)``."""
+    pi = constant(math.pi, e)
+    return torch.remainder(e + pi, constant(2 * math.pi, e)) - pi
+
+
 class ControlAffineSystem:
     """Base class of the systems: ``xdot = f(x) + G(x) u``, noise entering through ``B(x)``.
 
-    Subclasses set the class attributes, list their physical parameters in ``defaults`` and implement
-    :meth:`dynamics`; ``f`` and ``G`` are derived from it (the dynamics are affine in ``u``).
+    Subclasses set the class attributes, list their physical parameters in ``defaults`` and implement the
+    dynamics once, either on components (:meth:`derivative`, what the fast rollout calls) or on tensors
+    (:meth:`dynamics`); each is derived from the other, and ``f`` and ``G`` from them (the dynamics are affine
+    in ``u``). Derived constants of the parameters are computed once in :meth:`coefficients`.
     """
 
     nx: ClassVar[int]
@@ -74,6 +198,27 @@ class ControlAffineSystem:
             return params[name]
         raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
 
+    def coefficients(self) -> dict[str, Tensor]:
+        """Constants derived from the parameters, computed once: tensors of the system's dtype (0-d where the
+        parameters are scalars), so that the physics multiplies tensors only (a Python number in an eager
+        product costs a conversion, about twice the product itself); Python numbers under :func:`as_numbers`.
+
+        Parameters must not be changed in place; :meth:`replace` gives a copy with new ones.
+        """
+        cache = self.__dict__.get("_coefficients")
+        if cache is None or cache[0] is not self.params:
+            cache = [self.params, self.derive(**self.params), None]
+            self.__dict__["_coefficients"] = cache
+        if not _as_numbers:
+            return cache[1]
+        if cache[2] is None:
+            cache[2] = {k: float(v) if v.ndim == 0 else v for k, v in cache[1].items()}
+        return cache[2]
+
+    def derive(self, **params: Tensor) -> dict[str, Tensor]:
+        """The derived constants of :meth:`coefficients` from the parameters."""
+        return dict(params)
+
     @property
     def dtype(self) -> torch.dtype:
         return self.u_max.dtype
@@ -102,9 +247,25 @@ class ControlAffineSystem:
         return new
 
     # -- dynamics ---------------------------------------------------------------------------------
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        pair_forms(cls, ControlAffineSystem, [("dynamics", "derivative")])
+
     def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
         """State derivative ``f(x) + G(x) u``: ``x (..., nx)``, ``u (..., nu)`` -> ``(..., nx)``."""
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} implements neither dynamics nor derivative")
+
+    def derivative(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
+        """:meth:`dynamics` on components: ``x`` and ``u`` tuples of tensors of the batch shape."""
+        raise NotImplementedError(f"{type(self).__name__} implements neither dynamics nor derivative")
+
+    def _dynamics_derived(self, derivative: Callable, x: Tensor, u: Tensor) -> Tensor:
+        xdot = derivative(Components.of(x), u.unbind(-1))
+        shape = broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        return torch.stack([d.expand(shape) for d in xdot], dim=-1)
+
+    def _derivative_derived(self, dynamics: Callable, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
+        return tuple(dynamics(as_components(x).stack(), torch.stack(tuple(u), dim=-1)).unbind(-1))
 
     def f(self, x: Tensor) -> Tensor:
         """Drift ``f(x)``: ``(..., nx)`` -> ``(..., nx)``."""
@@ -124,10 +285,15 @@ class ControlAffineSystem:
     # -- geometry and energy ----------------------------------------------------------------------
     def tip(self, x: Tensor) -> Tensor:
         """Position of the tip in the plane, ``(..., nx)`` -> ``(..., 2)`` as ``(x, y)`` with y up."""
+        return torch.stack(self.tip_of(Components.of(x)), dim=-1)
+
+    def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
+        """:meth:`tip` on components: ``(x, y)`` of the tip."""
         raise NotImplementedError
 
     def tip_height(self, x: Tensor) -> Tensor:
-        """The y coordinate of the tip, ``(..., nx)`` -> ``(...)``."""
+        """The y coordinate of the tip, ``(..., nx)`` -> ``(...)`` (from :meth:`tip`, which a system may give
+        in either form)."""
         return self.tip(x)[..., 1]
 
     @property
@@ -137,6 +303,10 @@ class ControlAffineSystem:
 
     def energy(self, x: Tensor) -> Tensor:
         """Total mechanical energy (kinetic + potential), ``(..., nx)`` -> ``(...)``."""
+        return self.energy_of(Components.of(x))
+
+    def energy_of(self, x: Components) -> Tensor:
+        """:meth:`energy` on components."""
         raise NotImplementedError
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
@@ -153,10 +323,20 @@ class ControlAffineSystem:
 
     def state_error(self, x: Tensor, goal: Tensor) -> Tensor:
         """``x - goal`` with angle components wrapped to ``[-pi, pi)``: ``(..., nx)``."""
-        e = x - goal
-        mask = torch.tensor(self.angle_mask, device=x.device)
-        wrapped = torch.remainder(e + math.pi, 2 * math.pi) - math.pi
-        return torch.where(mask, wrapped, e)
+        goal_t = torch.as_tensor(goal, dtype=x.dtype, device=x.device)
+        shape = broadcast_shapes(x.shape, goal_t.shape)
+        return torch.stack([e.expand(shape[:-1]) for e in self.state_error_of(Components.of(x), goal_t.unbind(-1))], -1)
+
+    def state_error_of(self, x: Components, goal: Sequence[Tensor | float | None]) -> tuple[Tensor, ...]:
+        """:meth:`state_error` on components; ``goal`` per component (``None`` or ``0.0`` for zero)."""
+        out = []
+        for xi, g, angle in zip(x, goal, self.angle_mask):
+            if g is None or (isinstance(g, float) and g == 0.0):
+                e = xi
+            else:
+                e = xi - (constant(g, xi) if isinstance(g, float) else g)
+            out.append(wrap_angle(e) if angle else e)
+        return tuple(out)
 
     def __repr__(self) -> str:
         ps = ", ".join(f"{k}={v.tolist() if v.numel() < 5 else tuple(v.shape)}" for k, v in self.params.items())
@@ -174,18 +354,18 @@ class TwoDofMechanism(ControlAffineSystem):
     position_index = (0, 2)
     velocity_index = (1, 3)
 
-    def lhs(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """Entries ``(a11, a12, a21, a22)`` of ``A(q)``."""
+    def lhs(self, x: Components) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """Entries ``(a11, a12, a21, a22)`` of ``A(q)`` (tensors of the batch shape, or constants)."""
         raise NotImplementedError
 
-    def rhs(self, x: Tensor, u: Tensor) -> tuple[Tensor, Tensor]:
+    def rhs(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
         """Entries ``(b1, b2)`` of ``b(q, qdot) + E u``."""
         raise NotImplementedError
 
-    def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
+    def derivative(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
         a11, a12, a21, a22 = self.lhs(x)
         r1, r2 = self.rhs(x, u)
         det = a11 * a22 - a12 * a21
         qdd1 = (a22 * r1 - a12 * r2) / det
         qdd2 = (a11 * r2 - a21 * r1) / det
-        return torch.stack((x[..., 1], qdd1, x[..., 3], qdd2), dim=-1)
+        return x[1], qdd1, x[3], qdd2

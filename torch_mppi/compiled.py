@@ -1,0 +1,259 @@
+"""The command of a :class:`~torch_mppi.controllers.SamplingController`, eager or compiled by TorchInductor.
+
+A command runs the controller's three stages, ``sample`` -> ``advance`` -> ``finish``. Compiled, each stage is
+traced to a graph of ATen operations (``make_fx``) and compiled by TorchInductor (``torch._inductor.compile``,
+the compiler behind ``torch.compile``) into fused C++ (CPU) or Triton (GPU) kernels:
+
+- the rollout is compiled in *chunks* of a few model steps, one graph reused along the horizon (so the
+  compile time does not grow with the horizon, and there is no graph per step);
+- the state is held as components whose inner (contiguous) dimension is the sample, so the kernels
+  vectorise over samples, and the noise is computed inside the compiled code from the key drawn eagerly
+  (the counter-based generator of :mod:`torch_mppi.noise`): the compiled command gives the eager command's
+  numbers, up to floating-point rounding;
+- calling the compiled graphs skips TorchDynamo (no guards, about 5 us a call instead of 30-50 us), so the
+  graphs are specialised to the controller's settings and shapes: they are rebuilt when
+  :meth:`~torch_mppi.controllers.SamplingController.compile_key` or the shapes change.
+
+Compiled graphs are kept in TorchInductor's on-disk caches (FX graph and AOTAutograd caches, on by default,
+under ``TORCHINDUCTOR_CACHE_DIR``), so a second process compiles much faster. If compiling fails (no C++
+compiler, an unsupported operation), a warning is given once and the command runs eagerly.
+``TORCH_MPPI_COMPILE=0`` in the environment turns compiling off everywhere.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from torch_mppi.integrators import EVALUATIONS
+from torch_mppi.systems.base import Components, as_numbers
+
+CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
+_warned = False
+
+
+@dataclass
+class CommandRun:
+    """What one command computed: see :meth:`~torch_mppi.controllers.SamplingController.finish`."""
+
+    cost: Tensor
+    plan: Tensor
+    u: Tensor
+    info: dict[str, Tensor]
+    knots: Tensor
+    clamped: Tensor
+    states: Tensor | None
+
+
+INDUCTOR_OPTIONS = {
+    "compile_threads": int(os.environ.get("TORCH_MPPI_COMPILE_THREADS", "1")),  # no worker pool to start
+    "cpp.vec_isa_ok": True,  # trust the CPU's flags: no probe builds and probe processes on every start
+    "max_fusion_size": 4096,  # fuse a whole chunk of steps into one loop (intermediates stay in registers)
+}
+
+
+def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Tensor], numbers: bool = True
+                  ) -> Callable:
+    """``fn`` (tensors in, a tuple of tensors out) traced at ``example_inputs`` and compiled by TorchInductor.
+
+    ``numbers``: trace under :func:`~torch_mppi.systems.base.as_numbers` (scalar coefficients become literals).
+    The example inputs are handed to the compiler as fake tensors with a shape environment, which lets
+    TorchInductor's on-disk caches (FX graph, AOTAutograd) serve a later process.
+    """
+    import torch._inductor
+    import torch._inductor.config
+    from torch._subclasses.fake_tensor import FakeTensorMode
+    from torch.fx.experimental.proxy_tensor import make_fx
+    from torch.fx.experimental.symbolic_shapes import ShapeEnv
+
+    with as_numbers() if numbers else contextlib.nullcontext():  # scalars become literals of the generated code
+        graph = make_fx(fn)(*example_inputs)
+    mode = FakeTensorMode(shape_env=ShapeEnv())
+    fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
+    options = {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "cpp.vec_isa_ok" or torch.device(
+        example_inputs[0].device).type == "cpu"}
+    with torch._inductor.config.patch(options):
+        return torch._inductor.compile(graph, fake)
+
+
+def warn_once(exc: Exception) -> None:
+    """The one warning of a process about compiled code that failed (and runs eagerly instead)."""
+    global _warned
+    if not _warned:
+        _warned = True
+        warnings.warn(
+            f"torch_mppi: the compiled command failed ({type(exc).__name__}: {exc}); running it eagerly",
+            RuntimeWarning,
+            stacklevel=5,
+        )
+
+
+class CompiledFunction:
+    """``fn(*tensors) -> tuple of tensors`` compiled at the first call with each input signature (shapes,
+    dtypes), eager where compiling fails; ``numbers`` as in :func:`compile_graph`."""
+
+    def __init__(self, fn: Callable[..., tuple[Tensor, ...]], numbers: bool = True) -> None:
+        self.fn, self.numbers = fn, numbers
+        self.graphs: dict[tuple, Callable] = {}
+        self.compile_seconds = 0.0
+        self.failed = False
+
+    def __call__(self, *args: Tensor) -> tuple[Tensor, ...]:
+        if not self.failed and os.environ.get("TORCH_MPPI_COMPILE", "1") != "0":
+            args = tuple(t if t.is_contiguous() else t.contiguous() for t in args)
+            key = tuple((t.shape, t.dtype, t.device) for t in args)
+            try:
+                graph = self.graphs.get(key)
+                if graph is None:
+                    start = time.perf_counter()
+                    graph = self.graphs[key] = compile_graph(self.fn, list(args), self.numbers)
+                    self.compile_seconds += time.perf_counter() - start
+                return graph(*args)
+            except Exception as exc:  # noqa: BLE001 - any failure to compile or run compiled code
+                self.failed = True
+                warn_once(exc)
+        return self.fn(*args)
+
+
+def chunk_lengths(steps: int, evaluations: int, chunk: int | None = None) -> list[int]:
+    """Model steps of each compiled piece of a ``steps``-step rollout: equal pieces where possible.
+
+    ``chunk`` (default ``CHUNK_EVALUATIONS // evaluations``) is the most steps a piece may have; the largest
+    divisor of ``steps`` not above it is used when it is at least half of it (one graph), otherwise pieces of
+    ``chunk`` steps and one shorter last piece (two graphs).
+    """
+    chunk = min(steps, chunk if chunk is not None else max(1, CHUNK_EVALUATIONS // evaluations))
+    divisor = max(d for d in range(1, chunk + 1) if steps % d == 0)
+    if 2 * divisor >= chunk:
+        return [divisor] * (steps // divisor)
+    full, rest = divmod(steps, chunk)
+    return [chunk] * full + ([rest] if rest else [])
+
+
+_PLAIN = (int, float, str, bool, type(None), torch.dtype, torch.device, torch.Size)
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    """Equal keys: tensors, dicts and other objects by identity, plain values by value."""
+    if len(a) != len(b):
+        return False
+    return all(x is y or (type(x) in _PLAIN and type(x) is type(y) and x == y) for x, y in zip(a, b))
+
+
+def _k_inside(knots: Tensor) -> Tensor:
+    """``(..., K, N, nu)`` -> ``(N, nu, ..., K)`` (a view)."""
+    return knots.movedim((-2, -1), (0, 1))
+
+
+def _k_outside(knots_t: Tensor) -> Tensor:
+    """``(N, nu, ..., K)`` -> ``(..., K, N, nu)`` (a view)."""
+    return knots_t.movedim((0, 1), (-2, -1))
+
+
+def _stack_states(states: list[Components]) -> Tensor:
+    """``[(nx components of shape (..., K))] * n`` -> ``(..., K, n, nx)``."""
+    return torch.stack([s.stack() for s in states], dim=-2)
+
+
+class CommandEngine:
+    """Runs a controller's command, compiled when asked (and possible), else eagerly."""
+
+    def __init__(self, controller: Any, compile: bool = False, chunk: int | None = None) -> None:
+        self.controller = controller
+        self.requested = compile and os.environ.get("TORCH_MPPI_COMPILE", "1") != "0"
+        self.chunk = chunk
+        self.compile_seconds = 0.0
+        self.failed = False
+        self._key: tuple | None = None
+        self._graphs: dict[Any, Callable] = {}
+        self._info_names: list[str] = []
+
+    @property
+    def active(self) -> bool:
+        return self.requested and not self.failed
+
+    def run(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
+        if self.active:
+            try:
+                return self._run_compiled(x, plan, drawn)
+            except Exception as exc:  # noqa: BLE001 - any failure to compile or run compiled code
+                self._fall_back(exc)
+        return self._run_eager(x, plan, drawn)
+
+    def _fall_back(self, exc: Exception) -> None:
+        self.failed = True
+        warn_once(exc)
+
+    # -- eager ------------------------------------------------------------------------------------
+    def _run_eager(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
+        c = self.controller
+        knots, clamped, controls = c.sample(plan, drawn)
+        x0 = c.start(x)
+        states = [x0] if c.keep_states else None
+        end, total = c.advance(x0, x.new_zeros(x0[0].shape), controls, states)
+        cost, next_plan, u, info = c.finish(end, total, plan, knots, clamped)
+        kept = None if states is None else _stack_states(states)
+        return CommandRun(cost, next_plan, u, info, knots, clamped, kept)
+
+    # -- compiled ---------------------------------------------------------------------------------
+    def _call(self, name: Any, fn: Callable, inputs: list[Tensor]) -> tuple[Tensor, ...]:
+        """Run the graph ``name`` (compiling ``fn`` first if needed) on contiguous ``inputs``."""
+        inputs = [t if t.is_contiguous() else t.contiguous() for t in inputs]
+        graph = self._graphs.get(name)
+        if graph is None:
+            start = time.perf_counter()
+            graph = compile_graph(fn, inputs)
+            self.compile_seconds += time.perf_counter() - start
+            self._graphs[name] = graph
+        return graph(*inputs)
+
+    def _run_compiled(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
+        c = self.controller
+        key = (x.shape, x.dtype, x.device, drawn.shape, drawn.dtype, *c.compile_key())
+        if self._key is None or not _same(key, self._key):
+            self._key, self._graphs = key, {}
+        nx = c.model.nx
+        same_layout = c.substeps == 1 and c.interpolation == "hold"  # the controls are the knots
+
+        # (the traced functions carry no annotations: a string annotation in a graph defeats the caches)
+        # The rollout's state travels between graphs as one tensor (nx + 1, ..., K): the components and the
+        # running total (fewer inputs and outputs make a call cheaper).
+        def sample(x, plan, drawn):
+            knots, clamped, controls = c.sample(plan, drawn)
+            x0 = c.start(x)
+            state = torch.stack([*x0, x.new_zeros(x0[0].shape)])
+            knots_t = _k_inside(knots).contiguous()  # a view when the samples are laid out with K inside
+            return (state, knots_t, clamped) + (() if same_layout else (controls,))
+
+        def advance(state, controls):
+            states: list[Components] | None = [] if c.keep_states else None
+            end, total = c.advance(Components(state[:nx].unbind(0)), state[nx], controls, states)
+            return (torch.stack([*end, total]),) + (() if states is None else (_stack_states(states),))
+
+        def finish(state, plan, knots_t, clamped):
+            x = Components(state[:nx].unbind(0))
+            cost, next_plan, u, info = c.finish(x, state[nx], plan, _k_outside(knots_t), clamped)
+            self._info_names = list(info)
+            return (cost, next_plan.contiguous(), u.contiguous(), *info.values())
+
+        state, knots_t, clamped, *extra = self._call("sample", sample, [x, plan, drawn])
+        controls = knots_t if same_layout else extra[0]
+        states = [_stack_states([Components(state[:nx].unbind(0))])] if c.keep_states else None
+        t = 0
+        for length in chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk):
+            state, *kept = self._call(("advance", length), advance, [state, controls[t : t + length]])
+            if states is not None:
+                states.append(kept[0])
+            t += length
+        out = self._call("finish", finish, [state, plan, knots_t, clamped])
+        info = dict(zip(self._info_names, out[3:]))
+        kept = None if states is None else torch.cat(states, dim=-2)
+        return CommandRun(out[0], out[1], out[2], info, _k_outside(knots_t), clamped, kept)
