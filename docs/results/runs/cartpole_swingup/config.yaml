@@ -51,6 +51,8 @@ sim:
   substeps: 1
   seed: 0
   initial_state: null
+  episodes: 1
+  initial_state_std: 0.0
   mismatch:
     relative: 0.1
     mode: fixed
@@ -59,3 +61,11 @@ device: cpu
 dtype: float32
 threads: 1
 progress: false
+recording:
+  enabled: true
+  best: 32
+  random: 8
+  max_points: 8
+  trail_steps: 300
+  plan: mean
+  send_every: 25
