@@ -48,6 +48,15 @@ def peer_module():
     return pytorch_mppi
 
 
+def peer_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("pytorch-mppi")
+    except PackageNotFoundError:
+        return "not installed"
+
+
 def make_ours(system, std, K, T, dtype, integrator, compile):
     model = system(dtype=dtype)
     return model, MPPI(
@@ -114,13 +123,11 @@ def command_table(args) -> str:
                     fns["peer compiled"] = lambda c=peer_c, x=x: c.command(x)
                 slow = K * args.horizon >= 4096 * 100
                 t = interleaved(fns, args.rounds, 1 if slow else 3)
-                ms = {k: v * 1e3 for k, v in t.items()}
-                get = lambda k: ms.get(k, float("nan"))  # noqa: E731
+                variants = ("ours eager", "ours compiled", "peer eager", "peer compiled")
+                oe, oc, pe, pc = (t.get(k, float("nan")) * 1e3 for k in variants)
                 rows.append(
-                    f"| {name} | {str(dtype).removeprefix('torch.')} | {K} | {get('ours eager'):.2f} | "
-                    f"{get('ours compiled'):.3f} | {get('peer eager'):.2f} | {get('peer compiled'):.2f} | "
-                    f"{get('peer eager') / get('ours eager'):.2f}x | {get('peer compiled') / get('ours compiled'):.1f}x "
-                    f"| {get('peer eager') / get('ours compiled'):.1f}x | {compile_ours:.1f} / {compile_peer:.1f} |"
+                    f"| {name} | {str(dtype).removeprefix('torch.')} | {K} | {oe:.2f} | {oc:.3f} | {pe:.2f} | {pc:.2f} "
+                    f"| {pe / oe:.2f}x | {pc / oc:.1f}x | {pe / oc:.1f}x | {compile_ours:.1f} / {compile_peer:.1f} |"
                 )
                 print(rows[-1], flush=True)
     return "\n".join(rows)
@@ -139,32 +146,33 @@ def episode_table(args) -> str:
     results = {}
     for compile in (False, True):
         model, ctrl = default_controller(compile=compile)
-        ctrl.command(model.hanging())  # compile (if asked) outside the timing
         plant = mismatched(model, 0.1)
+        simulate(ctrl, plant, model.hanging(), duration=0.02)  # compile (if asked) outside the timing
         start = time.perf_counter()
         episode = simulate(ctrl, plant, model.hanging(), duration=10.0, control_noise_std=1.0)
         wall = time.perf_counter() - start
         metrics = evaluate(model, episode)
-        results[compile] = (wall, float(episode.compute_time.median()), metrics, ctrl.compile_seconds)
+        results[compile] = (wall, float(episode.compute_time.median()), metrics, episode.compile_seconds)
     (we, ce, me, _), (wc, cc, mc, sc) = results[False], results[True]
     rows.append(f"| default 10 s acrobot episode, K=1024: real-time factor | {10 / we:.1f}x | {10 / wc:.1f}x |")
     rows.append(f"| median command (ms) | {ce * 1e3:.2f} | {cc * 1e3:.2f} |")
     rows.append(f"| swing-up time (s) | {float(me['swingup_time']):.2f} | {float(mc['swingup_time']):.2f} |")
-    rows.append(f"| compile (s, excluded above) | - | {sc:.1f} |")
+    rows.append(f"| compile (s, controller and plant step, excluded above) | - | {sc:.1f} |")
 
     E, K, duration = 64, 256, args.batch_duration
     throughput = {}
     for compile in (False, True):
         model, ctrl = default_controller(K=K, compile=compile)
         plant = mismatched(model, 0.1, mode="uniform", batch_shape=(E,), generator=torch.Generator().manual_seed(0))
-        ctrl.command(model.hanging().expand(E, 4).contiguous())
+        simulate(ctrl, plant, model.hanging().expand(E, 4).contiguous(), duration=0.02)  # (compiles)
         start = time.perf_counter()
         simulate(ctrl, plant, model.hanging().expand(E, 4).contiguous(), duration=duration, control_noise_std=1.0)
         batched = E * duration / (time.perf_counter() - start)
-        ctrl.command(model.hanging())  # (compiles the single-episode shapes)
+        singles = [plant.replace(**{k: v[e] for k, v in plant.params.items() if v.ndim}) for e in range(E)]
+        simulate(ctrl, singles[0], model.hanging(), duration=0.02)  # (compiles the single-episode shapes)
         start = time.perf_counter()
         for e in range(args.sequential):
-            single = plant.replace(**{k: v[e] for k, v in plant.params.items() if v.ndim})
+            single = singles[e]
             simulate(ctrl, single, model.hanging(), duration=duration, control_noise_std=1.0, seed=e)
         sequential = args.sequential * duration / (time.perf_counter() - start)
         throughput[compile] = (batched, sequential)
@@ -176,7 +184,7 @@ def episode_table(args) -> str:
 
 
 PROBE = """
-import resource, sys, time
+import sys, time
 start = time.perf_counter()
 sys.path.insert(0, {root!r})
 from experiments.bench import default_controller
@@ -186,7 +194,8 @@ ctrl.command(model.hanging())
 first = time.perf_counter() - start
 if {episode}:
     simulate(ctrl, mismatched(model, 0.1), model.hanging(), duration=10.0, control_noise_std=1.0)
-print(first, ctrl.compile_seconds, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+hwm = [line for line in open("/proc/self/status") if line.startswith("VmHWM")][0].split()[1]
+print(first, ctrl.compile_seconds, int(hwm) / 1024)  # peak resident memory of this process (MB)
 """
 
 
@@ -236,7 +245,7 @@ def main() -> None:
     torch.manual_seed(0)
     pm = peer_module()
     intro = (f"torch {torch.__version__}, {args.threads} threads, {os.cpu_count()} CPUs; T = {args.horizon}, "
-             f"{args.integrator}; pytorch_mppi {getattr(pm, '__version__', '0.9.x') if pm else 'not installed'}")
+             f"{args.integrator}; pytorch_mppi {peer_version() if pm else 'not installed'}")
     print(intro, flush=True)
     parts = [intro]
     if "commands" not in args.skip:

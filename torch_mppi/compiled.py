@@ -2,7 +2,7 @@
 
 A command runs the controller's three stages, ``sample`` -> ``advance`` -> ``finish``. Compiled, each stage is
 traced to a graph of ATen operations (``make_fx``) and compiled by TorchInductor (``torch._inductor.compile``,
-the compiler behind ``torch.compile``) into fused C++ (CPU) or Triton (GPU) kernels:
+the compiler behind ``torch.compile``) into fused C++ kernels (Triton on a GPU, not tried yet):
 
 - the rollout is compiled in *chunks* of a few model steps, one graph reused along the horizon (so the
   compile time does not grow with the horizon, and there is no graph per step);
@@ -10,9 +10,10 @@ the compiler behind ``torch.compile``) into fused C++ (CPU) or Triton (GPU) kern
   vectorise over samples, and the noise is computed inside the compiled code from the key drawn eagerly
   (the counter-based generator of :mod:`torch_mppi.noise`): the compiled command gives the eager command's
   numbers, up to floating-point rounding;
-- calling the compiled graphs skips TorchDynamo (no guards, about 5 us a call instead of 30-50 us), so the
-  graphs are specialised to the controller's settings and shapes: they are rebuilt when
-  :meth:`~torch_mppi.controllers.SamplingController.compile_key` or the shapes change.
+- calling the compiled graphs skips TorchDynamo (no guards: 10-20 us a call instead of 30-50 us for a
+  ``torch.compile``'d function on this CPU), so the graphs are specialised to the controller's settings and
+  shapes: they are rebuilt when :meth:`~torch_mppi.controllers.SamplingController.compile_key` or the shapes
+  change. Scalar parameters and cost constants are literals of the generated code.
 
 Compiled graphs are kept in TorchInductor's on-disk caches (FX graph and AOTAutograd caches, on by default,
 under ``TORCHINDUCTOR_CACHE_DIR``), so a second process compiles much faster. If compiling fails (no C++
