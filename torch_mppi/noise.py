@@ -34,15 +34,16 @@ def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
 
     Element ``i < n = ceil(count / 2)`` is ``r_i cos(a_i)`` and element ``n + i`` is ``r_i sin(a_i)``, with
     ``r = sqrt(-2 log u1)``, ``a = 2 pi u2`` and ``u1, u2`` the 24-bit uniforms in ``(0, 1)`` of the hashes of
-    ``i ^ key`` and ``(n + i) ^ key``. Computed in float32 (the uniforms have 24 bits) and cast to ``dtype``.
+    ``i ^ key`` and ``(n + i) ^ key``. Computed in ``dtype`` (in float32 the eager and the compiled logarithm
+    and cosine differ in the last bit, which would separate a float64 eager and compiled command by 1e-7).
     """
     n = (count + 1) // 2
     index = torch.arange(2 * n, dtype=torch.int32, device=key.device)
     bits = (_hash32(index ^ key) >> 8) & 0xFFFFFF
-    uniform = bits.to(torch.float32) * 2.0**-24 + 2.0**-25
+    uniform = bits.to(dtype) * 2.0**-24 + 2.0**-25
     radius = torch.sqrt(-2.0 * torch.log(uniform[:n]))
     angle = (2 * math.pi) * uniform[n:]
-    return torch.cat((radius * torch.cos(angle), radius * torch.sin(angle)))[:count].to(dtype)
+    return torch.cat((radius * torch.cos(angle), radius * torch.sin(angle)))[:count]
 
 
 class GaussianNoise:
