@@ -24,6 +24,7 @@ compiler, an unsupported operation), a warning is given once and the command run
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import time
 import warnings
@@ -61,6 +62,41 @@ INDUCTOR_OPTIONS = {
 }
 
 
+@contextlib.contextmanager
+def _plain_vec_isa():
+    """While compiling on an x86 CPU: take the plain AVX-512 / AVX2 code generation from the CPU's flags.
+
+    TorchInductor otherwise builds and loads probe programs for AVX-512 VNNI and AMX (used by int8 and bf16
+    matrix templates only) in every new process: about 4 s cold and 1 s warm on a 2-core machine. This swaps
+    its list of usable instruction sets for the duration of our compiles; any failure leaves it untouched.
+    """
+    try:
+        from torch._inductor import cpu_vec_isa as isa
+    except ImportError:  # pragma: no cover
+        yield
+        return
+    original = getattr(isa, "valid_vec_isa_list", None)
+    plain = (getattr(isa, "VecAVX512", None), getattr(isa, "VecAVX2", None))
+    if original is None or None in plain or not hasattr(isa, "x86_isa_checker"):
+        yield
+        return
+
+    @functools.cache
+    def valid_vec_isa_list():
+        import platform
+
+        if platform.machine() not in ("x86_64", "AMD64"):
+            return original()
+        flags = isa.x86_isa_checker()
+        return [v for v in isa.supported_vec_isa_list if type(v) in plain and all(f in flags for f in str(v).split())]
+
+    isa.valid_vec_isa_list = valid_vec_isa_list
+    try:
+        yield
+    finally:
+        isa.valid_vec_isa_list = original
+
+
 def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Tensor], numbers: bool = True
                   ) -> Callable:
     """``fn`` (tensors in, a tuple of tensors out) traced at ``example_inputs`` and compiled by TorchInductor.
@@ -81,7 +117,7 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
     fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
     options = {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "cpp.vec_isa_ok" or torch.device(
         example_inputs[0].device).type == "cpu"}
-    with torch._inductor.config.patch(options):
+    with torch._inductor.config.patch(options), _plain_vec_isa():
         return torch._inductor.compile(graph, fake)
 
 
