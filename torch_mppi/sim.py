@@ -17,6 +17,7 @@ from torch import Tensor
 from torch_mppi import _checks
 from torch_mppi.compiled import CompiledFunction
 from torch_mppi.controllers.base import Diagnostics, SamplingController
+from torch_mppi.costs import Cost
 from torch_mppi.integrators import rk4
 from torch_mppi.systems.base import ControlAffineSystem
 
@@ -78,6 +79,38 @@ def mismatched(
     return system.replace(**replaced)
 
 
+def _plant_step(plant: ControlAffineSystem, cost: Cost, substeps: int, h: float) -> Callable[..., tuple[Tensor, ...]]:
+    """``(x, u, u_plant, w, *params) -> (x_next, q(x_next, u))``: RK4 substeps of the plant, process noise ``w``
+    on the velocities (an empty ``w`` for none); ``params`` (optional) replace the plant's parameters."""
+    names, vel = list(plant.params), list(plant.velocity_index)
+
+    def step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor, *params: Tensor) -> tuple[Tensor, Tensor]:
+        model = plant.replace(**dict(zip(names, params))) if params else plant
+        x_next = x
+        for _ in range(substeps):
+            x_next = rk4(model, x_next, u_plant, h)
+        if w.numel():
+            x_next = x_next.index_add(-1, torch.tensor(vel, device=x.device), w)
+        return x_next, cost.running(x_next, u)
+
+    return step
+
+
+_compiled_steps: dict[tuple, CompiledFunction] = {}
+
+
+def _compiled_plant_step(plant: ControlAffineSystem, cost: Cost, substeps: int, h: float) -> CompiledFunction:
+    """The plant step compiled once per kind of plant and cost (the plant's parameters are its inputs)."""
+    key = (type(plant), getattr(plant, "actuated", None), tuple(plant.params), id(cost), substeps, h)
+    found = _compiled_steps.get(key)
+    if found is None or found.cost is not cost:
+        if len(_compiled_steps) >= 16:
+            _compiled_steps.pop(next(iter(_compiled_steps)))
+        found = _compiled_steps[key] = CompiledFunction(_plant_step(plant, cost, substeps, h), numbers=False)
+        found.cost = cost  # keeps the cost alive while its id is a key
+    return found
+
+
 def simulate(
     controller: SamplingController,
     plant: ControlAffineSystem,
@@ -126,20 +159,11 @@ def simulate(
     diags: dict[str, list[Tensor]] = {}
     h = dt / substeps
     vel = list(plant.velocity_index)
-    names = list(plant.params)
-
-    def plant_step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor, *params: Tensor) -> tuple[Tensor, Tensor]:
-        model = plant.replace(**dict(zip(names, params))) if params else plant
-        x_next = x
-        for _ in range(substeps):
-            x_next = rk4(model, x_next, u_plant, h)
-        if w.numel():
-            x_next = x_next.index_add(-1, torch.tensor(vel, device=x.device), w)
-        return x_next, controller.cost.running(x_next, u)
-
-    compiled_step = CompiledFunction(plant_step, numbers=False)
+    plant_step = _plant_step(plant, controller.cost, substeps, h)
     if compile is None:
         compile = bool(getattr(controller, "compiled", False))
+    compiled_step = _compiled_plant_step(plant, controller.cost, substeps, h) if compile else None
+    compile_before = compiled_step.compile_seconds if compiled_step is not None else 0.0
     no_noise = x.new_zeros(0)
     for k in range(steps):
         u, info = controller.command(x)
@@ -149,7 +173,7 @@ def simulate(
         if process_noise_std > 0 and vel:
             w = torch.randn(x.shape[:-1] + (len(vel),), generator=gen, dtype=x.dtype, device=x.device)
             w = (process_noise_std * dt**0.5) * w
-        if compile:
+        if compiled_step is not None:
             x_next, cost = compiled_step(x, u, u_plant, w, *plant.params.values())
         else:
             x_next, cost = plant_step(x, u, u_plant, w)
@@ -176,5 +200,6 @@ def simulate(
         compute_time=torch.tensor(times, dtype=torch.float64),
         dt=dt,
         kept_plan_count=controller.kept_plan_count,
-        compile_seconds=getattr(controller, "compile_seconds", 0.0) + compiled_step.compile_seconds,
+        compile_seconds=getattr(controller, "compile_seconds", 0.0)
+        + (compiled_step.compile_seconds - compile_before if compiled_step is not None else 0.0),
     )
