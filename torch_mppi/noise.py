@@ -37,6 +37,8 @@ def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
     ``hash(hash(i) ^ key)`` and ``hash(hash(n + i) ^ key)``. Hashing the index before the key is mixed in keeps
     two keys that differ in a few low bits from giving the same numbers in another order (as ``hash(i ^ key)``
     would: ``{i ^ key}`` is then the same set of indices).
+    Computed in ``dtype`` (in float32 the eager and the compiled logarithm and cosine differ in the last bit,
+    which would separate a float64 eager and compiled command by 1e-7).
     """
     n = (count + 1) // 2
     index = torch.arange(2 * n, dtype=torch.int32, device=key.device)
