@@ -68,7 +68,8 @@ def _plain_vec_isa():
 
     TorchInductor otherwise builds and loads probe programs for AVX-512 VNNI and AMX (used by int8 and bf16
     matrix templates only) in every new process: about 4 s cold and 1 s warm on a 2-core machine. This swaps
-    its list of usable instruction sets for the duration of our compiles; any failure leaves it untouched.
+    its list of usable instruction sets for the duration of our compiles (the compiled kernels' cache keys
+    depend on it, so it must be the same in every process); any failure leaves it untouched.
     """
     try:
         from torch._inductor import cpu_vec_isa as isa
@@ -88,7 +89,8 @@ def _plain_vec_isa():
         if platform.machine() not in ("x86_64", "AMD64"):
             return original()
         flags = isa.x86_isa_checker()
-        return [v for v in isa.supported_vec_isa_list if type(v) in plain and all(f in flags for f in str(v).split())]
+        usable = (v for v in isa.supported_vec_isa_list if type(v) in plain and all(f in flags for f in str(v).split()))
+        return [v for v in usable if v]  # (bool(v) settles AVX-512's bf16 flag the same way in every process)
 
     isa.valid_vec_isa_list = valid_vec_isa_list
     try:

@@ -225,7 +225,8 @@ class SamplingController:
 
     # -- one command ------------------------------------------------------------------------------
     def noise_shape(self, plan: Tensor) -> tuple[int, ...]:
-        """The shape ``(..., K, N)`` of one command's perturbations (before the control dimension)."""
+        """The shape in which one command's perturbations are drawn, before the control dimension (here
+        ``(..., K, N)``; MPPI draws ``(N, ..., K)``, so that the sample index is innermost in memory)."""
         return (*plan.shape[:-2], self.num_samples, self.horizon)
 
     def draw(self, plan: Tensor) -> Tensor:
