@@ -75,6 +75,9 @@ def make_peer(pm, model, std, K, T, integrator, compile):
         sample_null_action=True,
     )
     if compile:
+        import torch._dynamo as dynamo
+
+        dynamo.reset()  # a fresh start for each configuration (else its recompile limit is reached)
         ctrl.compile()
     return ctrl
 

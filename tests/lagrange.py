@@ -23,7 +23,7 @@ def euler_lagrange_accel(lagrangian, q: torch.Tensor, qdot: torch.Tensor, force:
 
 def cartpole_lagrangian(m1, m2, l, g):
     def L(q, qdot):
-        x, th = q[0], q[1]
+        _, th = q[0], q[1]
         xd, thd = qdot[0], qdot[1]
         # positions: cart (x, 0), tip (x + l sin th, -l cos th); differentiate them for velocities
         tip_vx = xd + l * torch.cos(th) * thd
