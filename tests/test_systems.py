@@ -49,7 +49,9 @@ def test_two_link_arm_is_fully_actuated_acrobot():
     torch.testing.assert_close(arm.dynamics(x, u), Acrobot(actuated="both", dtype=F64).dynamics(x, u))
 
 
-@pytest.mark.parametrize("system", [CartPole(dtype=F64), Acrobot(dtype=F64), TwoLinkArm(dtype=F64), Pendulum(dtype=F64)])
+@pytest.mark.parametrize(
+    "system", [CartPole(dtype=F64), Acrobot(dtype=F64), TwoLinkArm(dtype=F64), Pendulum(dtype=F64)]
+)
 def test_control_affine_form(system):
     x = torch.randn(7, 3, system.nx, dtype=F64)
     u = torch.randn(7, 3, system.nu, dtype=F64)
