@@ -124,3 +124,13 @@ def test_compiled_closed_loop_follows_the_eager_one():
     assert b.compile_seconds > fast.compile_seconds > 0
     torch.testing.assert_close(b.states, a.states, rtol=1e-9, atol=1e-9)
     torch.testing.assert_close(b.costs, a.costs, rtol=1e-9, atol=1e-9)
+
+
+def test_compiled_equals_eager_float32_acrobot():
+    """float32 with the compiled kernels' own sine and cosine (torch_mppi.fastmath) in noise and rollout."""
+    x = torch.tensor([0.2, 0.0, -0.1, 0.3], dtype=F32)
+    _, eager = controller(Acrobot, F32, False, integrator="euler", horizon=10, dt=0.02, control_dt=0.02)
+    _, fast = controller(Acrobot, F32, True, integrator="euler", horizon=10, dt=0.02, control_dt=0.02)
+    a, b = run(eager, x), run(fast, x)
+    assert fast.compiled
+    assert_same(a, b, rtol=1e-3, atol=1e-3)

@@ -187,12 +187,12 @@ def _same(a: tuple, b: tuple) -> bool:
     return all(x is y or (type(x) in _PLAIN and type(x) is type(y) and x == y) for x, y in zip(a, b))
 
 
-def _k_inside(knots: Tensor) -> Tensor:
+def k_inside(knots: Tensor) -> Tensor:
     """``(..., K, N, nu)`` -> ``(N, nu, ..., K)`` (a view)."""
     return knots.movedim((-2, -1), (0, 1))
 
 
-def _k_outside(knots_t: Tensor) -> Tensor:
+def k_outside(knots_t: Tensor) -> Tensor:
     """``(N, nu, ..., K)`` -> ``(..., K, N, nu)`` (a view)."""
     return knots_t.movedim((0, 1), (-2, -1))
 
@@ -234,7 +234,8 @@ class CommandEngine:
     # -- eager ------------------------------------------------------------------------------------
     def _run_eager(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
         c = self.controller
-        knots, clamped, controls = c.sample(plan, drawn)
+        knots_t, clamped, controls = c.sample(plan, drawn)
+        knots = k_outside(knots_t)
         x0 = c.start(x)
         states = [x0] if c.keep_states else None
         end, total = c.advance(x0, x.new_zeros(x0[0].shape), controls, states)
@@ -266,10 +267,9 @@ class CommandEngine:
         # The rollout's state travels between graphs as one tensor (nx + 1, ..., K): the components and the
         # running total (fewer inputs and outputs make a call cheaper).
         def sample(x, plan, drawn):
-            knots, clamped, controls = c.sample(plan, drawn)
+            knots_t, clamped, controls = c.sample(plan, drawn)
             x0 = c.start(x)
             state = torch.stack([*x0, x.new_zeros(x0[0].shape)])
-            knots_t = _k_inside(knots).contiguous()  # a view when the samples are laid out with K inside
             return (state, knots_t, clamped) + (() if same_layout else (controls,))
 
         def advance(state, controls):
@@ -279,7 +279,7 @@ class CommandEngine:
 
         def finish(state, plan, knots_t, clamped):
             x = Components(state[:nx].unbind(0))
-            cost, next_plan, u, info = c.finish(x, state[nx], plan, _k_outside(knots_t), clamped)
+            cost, next_plan, u, info = c.finish(x, state[nx], plan, k_outside(knots_t), clamped)
             self._info_names = list(info)
             return (cost, next_plan.contiguous(), u.contiguous(), *info.values())
 
@@ -295,4 +295,4 @@ class CommandEngine:
         out = self._call("finish", finish, [state, plan, knots_t, clamped])
         info = dict(zip(self._info_names, out[3:]))
         kept = None if states is None else torch.cat(states, dim=-2)
-        return CommandRun(out[0], out[1], out[2], info, _k_outside(knots_t), clamped, kept)
+        return CommandRun(out[0], out[1], out[2], info, k_outside(knots_t), clamped, kept)

@@ -10,12 +10,14 @@ and identical in eager and compiled code. ``rng="torch"`` draws the normals with
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import torch
 from torch import Tensor
 
 from torch_mppi._checks import one_of, positive_definite
+from torch_mppi.systems.base import sincos
 
 _M1, _M2 = 0x7FEB352D, 0x846CA68B - (1 << 32)  # the multipliers of the "lowbias32" hash, as int32
 
@@ -29,6 +31,31 @@ def _hash32(h: Tensor) -> Tensor:
     return h ^ ((h >> 16) & 0xFFFF)
 
 
+_hashed_indices: dict[tuple[int, torch.device], Tensor] = {}
+
+
+def hashed_indices(count: int, device: torch.device | str) -> Tensor:
+    """``hash(i)`` for ``i < count`` (int32), computed once per size and device and kept (the generator's first
+    round does not depend on the key; an index computed inside compiled CPU code costs more than reading it)."""
+    key = (count, torch.device(device))
+    found = _hashed_indices.get(key)
+    if found is None:
+        if len(_hashed_indices) > 32:  # many sizes: keep the memory bounded
+            _hashed_indices.clear()
+        with _untraced():  # a constant of a traced graph, not operations in it
+            found = _hashed_indices[key] = _hash32(torch.arange(count, dtype=torch.int32, device=device))
+    return found
+
+
+def _untraced():
+    """A context in which tensor operations are not recorded by ``make_fx`` (no-op if unavailable)."""
+    try:
+        from torch.fx.experimental.proxy_tensor import disable_proxy_modes_tracing
+    except ImportError:  # pragma: no cover
+        return contextlib.nullcontext()
+    return disable_proxy_modes_tracing()
+
+
 def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
     """``count`` standard normals from the int32 ``key`` (0-d): Box-Muller on hashed element indices.
 
@@ -36,17 +63,17 @@ def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
     ``r = sqrt(-2 log u1)``, ``a = 2 pi u2`` and ``u1, u2`` the 24-bit uniforms in ``(0, 1)`` of
     ``hash(hash(i) ^ key)`` and ``hash(hash(n + i) ^ key)``. Hashing the index before the key is mixed in keeps
     two keys that differ in a few low bits from giving the same numbers in another order (as ``hash(i ^ key)``
-    would: ``{i ^ key}`` is then the same set of indices).
+    would: ``{i ^ key}`` is then the same set of indices); ``hash(i)`` is :func:`hashed_indices`.
     Computed in ``dtype`` (in float32 the eager and the compiled logarithm and cosine differ in the last bit,
     which would separate a float64 eager and compiled command by 1e-7).
     """
     n = (count + 1) // 2
-    index = torch.arange(2 * n, dtype=torch.int32, device=key.device)
-    bits = (_hash32(_hash32(index) ^ key) >> 8) & 0xFFFFFF
+    bits = (_hash32(hashed_indices(2 * n, key.device) ^ key) >> 8) & 0xFFFFFF
     uniform = bits.to(dtype) * 2.0**-24 + 2.0**-25
     radius = torch.sqrt(-2.0 * torch.log(uniform[:n]))
     angle = (2 * math.pi) * uniform[n:]
-    return torch.cat((radius * torch.cos(angle), radius * torch.sin(angle)))[:count]
+    sin, cos = sincos(angle)
+    return torch.cat((radius * cos, radius * sin))[:count]
 
 
 class GaussianNoise:

@@ -19,7 +19,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
-from torch_mppi.compiled import CommandEngine
+from torch_mppi.compiled import CommandEngine, k_inside, k_outside
 from torch_mppi.controllers.gain import path_integral_gain
 from torch_mppi.costs import Cost
 from torch_mppi.integrators import get_integrator, get_step
@@ -253,20 +253,41 @@ class SamplingController:
         raise NotImplementedError
 
     def sample(self, plan: Tensor, drawn: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """Stage 1: perturb and clamp the knots. Returns ``knots (..., K, N, nu)``, the clamped share ``(...)``
-        and the controls at every model step laid out ``(T, nu, ..., K)`` (a view of ``knots`` when the knots
-        are the controls and :meth:`perturb` lays the samples out with K inside, as MPPI's does)."""
-        eps = self.perturb(plan, drawn)
-        if self.keep_nominal:
-            eps[..., 0, :, :] = 0.0
-        if self.keep_zero and self.num_samples > 1:
-            eps[..., 1, :, :] = -plan
-        wanted = plan.unsqueeze(-3) + eps
-        knots = torch.clamp(wanted, self.u_min, self.u_max)
-        clamped = (knots != wanted).to(knots.dtype).mean(dim=(-3, -2, -1))
-        controls = self.knots_to_controls(knots)  # (..., K, T, nu)
-        layout = (controls.ndim - 2, controls.ndim - 1, *range(controls.ndim - 2))
-        return knots, clamped, controls.permute(layout).contiguous()
+        """Stage 1: perturb and clamp the knots, laid out with the sample innermost.
+
+        Returns ``knots_t (N, nu, ..., K)`` (clamped; :func:`k_outside` gives the ``(..., K, N, nu)`` view), the
+        clamped share ``(...)`` and the controls at every model step ``(T, nu, ..., K)`` (``knots_t`` itself when
+        the knots are the controls). Computing in this layout keeps a compiled command from transposing the
+        ``K x N`` knots (the perturbations of MPPI are drawn ``(N, ..., K)`` already)."""
+        eps_t = k_inside(self.perturb(plan, drawn))  # (N, nu, ..., K), a view
+        plan_t = k_inside(plan.unsqueeze(-3))  # (N, nu, ..., 1)
+        if self.keep_nominal or self.keep_zero:
+            # sample 0 the plan, sample 1 zero: plan * a_k + eps * b_k (an index test inside compiled code costs
+            # more than reading a and b)
+            a, b = self._sample_coefficients()
+            wanted = plan_t * a + eps_t * b
+        else:
+            wanted = plan_t + eps_t
+        shape = (1, self.model.nu) + (1,) * (wanted.ndim - 2)
+        knots_t = torch.clamp(wanted, self.u_min.reshape(shape), self.u_max.reshape(shape)).contiguous()
+        clamped = (knots_t != wanted).to(knots_t.dtype).mean(dim=(0, 1, -1))
+        if self.substeps == 1 and self.interpolation == "hold":
+            return knots_t, clamped, knots_t
+        return knots_t, clamped, torch.einsum("tn,n...->t...", self.knot_to_step, knots_t).contiguous()
+
+    def _sample_coefficients(self) -> tuple[Tensor, Tensor]:
+        """``(a, b)``, each ``(K,)``: the plan's and the perturbation's share of each sample (1 and 1, except
+        sample 0 with ``keep_nominal``: 1 and 0, and sample 1 with ``keep_zero``: 0 and 0)."""
+        key = (self.num_samples, self.keep_nominal, self.keep_zero, self.model.dtype, self.model.device)
+        if getattr(self, "_coefficients_key", None) != key:
+            a = torch.ones(self.num_samples, dtype=self.model.dtype, device=self.model.device)
+            b = a.clone()
+            if self.keep_nominal:
+                b[0] = 0.0
+            if self.keep_zero and self.num_samples > 1:
+                a[1], b[1] = 0.0, 0.0
+            self._coefficients_key, self._coefficients = key, (a, b)
+        return self._coefficients
 
     def start(self, x: Tensor) -> Components:
         """The rollouts' initial state: ``x (..., nx)`` as components of shape ``(..., K)``."""
@@ -301,7 +322,8 @@ class SamplingController:
         """Perturb the plan, clamp, and roll all samples out from ``x`` (eagerly; the plan is unchanged)."""
         if self.plan is None or self.plan.shape[:-2] != x.shape[:-1]:
             self.reset(tuple(x.shape[:-1]))
-        knots, clamped, controls = self.sample(self.plan, self.draw(self.plan))
+        knots_t, clamped, controls = self.sample(self.plan, self.draw(self.plan))
+        knots = k_outside(knots_t)
         x0 = self.start(x)
         states = [x0] if self.keep_states else None
         end, total = self.advance(x0, x.new_zeros(x0[0].shape), controls, states)
