@@ -225,6 +225,31 @@ def fresh_process_table(args) -> str:
     rows.append(f"\nPeak resident memory of the default 10 s episode: eager {rss[0]:.0f} MB, compiled {rss[1]:.0f} MB.")
     return "\n".join(rows)
 
+TARGETS_MS = {1024: 0.8, 4096: 1.5}  # issue 5: the acrobot's compiled float32 command, T = 100, 2 threads
+
+
+def target_table(args) -> str:
+    """The acrobot's compiled float32 command at the sizes with an absolute target, timed command after
+    command (``--target-commands`` of them): quantiles, since the shared machine's load adds long tails."""
+    rows = ["| acrobot float32 compiled, T = 100 | target (ms) | min | p10 | p25 | median | share under target |",
+            "|---|---|---|---|---|---|---|"]
+    for K, target in TARGETS_MS.items():
+        model, ctrl = make_ours(Acrobot, SYSTEMS["acrobot"][1], K, args.horizon, torch.float32, args.integrator, True)
+        x = model.hanging() + 0.1
+        for _ in range(20):  # compile, then warm up
+            ctrl.command(x)
+        times = []
+        for _ in range(args.target_commands):
+            start = time.perf_counter()
+            ctrl.command(x)
+            times.append((time.perf_counter() - start) * 1e3)
+        times.sort()
+        q = [times[int(p * (len(times) - 1))] for p in (0.0, 0.1, 0.25, 0.5)]
+        share = sum(t <= target for t in times) / len(times)
+        rows.append(f"| K = {K} | {target} | " + " | ".join(f"{v:.3f}" for v in q) + f" | {share:.0%} |")
+        print(rows[-1], flush=True)
+    return "\n".join(rows)
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -238,7 +263,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--batch-duration", type=float, default=1.0, help="seconds of each batched episode")
     parser.add_argument("--sequential", type=int, default=8, help="episodes run one after another")
-    parser.add_argument("--skip", nargs="*", default=[], choices=["commands", "episodes", "fresh"])
+    parser.add_argument("--target-commands", type=int, default=1000, help="commands timed for the targets table")
+    parser.add_argument("--skip", nargs="*", default=[], choices=["commands", "targets", "episodes", "fresh"])
     parser.add_argument("--out", type=Path, help="also write the tables (Markdown) here")
     args = parser.parse_args()
     if args.quick:
@@ -254,6 +280,8 @@ def main() -> None:
     if "commands" not in args.skip:
         parts.append("Milliseconds per command (medians); ratios are speed-ups of this project.\n\n"
                      + command_table(args))
+    if "targets" not in args.skip:
+        parts.append("Milliseconds per command, command after command:\n\n" + target_table(args))
     if "episodes" not in args.skip:
         parts.append(episode_table(args))
         print(parts[-1], flush=True)

@@ -127,7 +127,7 @@ def test_compiled_closed_loop_follows_the_eager_one():
 
 
 def test_compiled_equals_eager_float32_acrobot():
-    """float32 with the compiled kernels' own sine and cosine (torch_mppi.fastmath) in noise and rollout."""
+    """The benchmark's case: float32 acrobot, Euler (sampling with K inside, the noise's precomputed round)."""
     x = torch.tensor([0.2, 0.0, -0.1, 0.3], dtype=F32)
     _, eager = controller(Acrobot, F32, False, integrator="euler", horizon=10, dt=0.02, control_dt=0.02)
     _, fast = controller(Acrobot, F32, True, integrator="euler", horizon=10, dt=0.02, control_dt=0.02)

@@ -17,7 +17,6 @@ import torch
 from torch import Tensor
 
 from torch_mppi._checks import one_of, positive_definite
-from torch_mppi.systems.base import sincos
 
 _M1, _M2 = 0x7FEB352D, 0x846CA68B - (1 << 32)  # the multipliers of the "lowbias32" hash, as int32
 
@@ -72,8 +71,7 @@ def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
     uniform = bits.to(dtype) * 2.0**-24 + 2.0**-25
     radius = torch.sqrt(-2.0 * torch.log(uniform[:n]))
     angle = (2 * math.pi) * uniform[n:]
-    sin, cos = sincos(angle)
-    return torch.cat((radius * cos, radius * sin))[:count]
+    return torch.cat((radius * torch.cos(angle), radius * torch.sin(angle)))[:count]
 
 
 class GaussianNoise:

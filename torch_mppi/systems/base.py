@@ -17,8 +17,6 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
-from torch_mppi.fastmath import fast_sincos
-
 
 class Components(tuple):
     """The components ``(x_0, ..., x_{n-1})`` of a batch of states, each a tensor of the batch shape.
@@ -50,13 +48,9 @@ class Components(tuple):
         return memo[key]
 
     def sin(self, i: int) -> Tensor:
-        if _as_numbers and self[i].dtype == torch.float32:  # compiled: the sine and cosine together
-            return self.cached(("sincos", i), lambda: fast_sincos(self[i]))[0]
         return self.cached(("sin", i), lambda: torch.sin(self[i]))
 
     def cos(self, i: int) -> Tensor:
-        if _as_numbers and self[i].dtype == torch.float32:
-            return self.cached(("sincos", i), lambda: fast_sincos(self[i]))[1]
         return self.cached(("cos", i), lambda: torch.cos(self[i]))
 
     def sin_cos_sum(self, i: int, j: int) -> tuple[Tensor, Tensor]:
@@ -71,16 +65,6 @@ class Components(tuple):
             return torch.sin(total), torch.cos(total)
 
         return self.cached(("sin_cos_sum", i, j), compute)
-
-
-def sincos(x: Tensor) -> tuple[Tensor, Tensor]:
-    """``(sin x, cos x)``: while a float32 graph is traced for compiling (:func:`as_numbers`), by
-    :func:`torch_mppi.fastmath.fast_sincos` (one range reduction and two short polynomials, inlined in the
-    generated loop; the library sine and cosine are calls that spill the loop's vector registers), otherwise
-    by ``torch.sin`` and ``torch.cos``."""
-    if _as_numbers and x.dtype == torch.float32:
-        return fast_sincos(x)
-    return torch.sin(x), torch.cos(x)
 
 
 def broadcast_shapes(a: Sequence[int], b: Sequence[int]) -> torch.Size:
