@@ -36,6 +36,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi.integrators import EVALUATIONS
+from torch_mppi.rollout import stack_states
 from torch_mppi.systems.base import Components, as_numbers
 
 CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
@@ -187,6 +188,16 @@ def _same(a: tuple, b: tuple) -> bool:
     return all(x is y or (type(x) in _PLAIN and type(x) is type(y) and x == y) for x, y in zip(a, b))
 
 
+def untraced() -> contextlib.AbstractContextManager:
+    """A context in which tensor operations are not recorded while a graph is traced (``make_fx``): what is
+    computed there, once, becomes a constant of the graph (a no-op where the tracer's switch is unavailable)."""
+    try:
+        from torch.fx.experimental.proxy_tensor import disable_proxy_modes_tracing
+    except ImportError:  # pragma: no cover
+        return contextlib.nullcontext()
+    return disable_proxy_modes_tracing()
+
+
 def k_inside(knots: Tensor) -> Tensor:
     """``(..., K, N, nu)`` -> ``(N, nu, ..., K)`` (a view)."""
     return knots.movedim((-2, -1), (0, 1))
@@ -195,11 +206,6 @@ def k_inside(knots: Tensor) -> Tensor:
 def k_outside(knots_t: Tensor) -> Tensor:
     """``(N, nu, ..., K)`` -> ``(..., K, N, nu)`` (a view)."""
     return knots_t.movedim((0, 1), (-2, -1))
-
-
-def _stack_states(states: list[Components]) -> Tensor:
-    """``[(nx components of shape (..., K))] * n`` -> ``(..., K, n, nx)``."""
-    return torch.stack([s.stack() for s in states], dim=-2)
 
 
 class CommandEngine:
@@ -240,7 +246,7 @@ class CommandEngine:
         states = [x0] if c.keep_states else None
         end, total = c.advance(x0, x.new_zeros(x0[0].shape), controls, states)
         cost, next_plan, u, info = c.finish(end, total, plan, knots, clamped)
-        kept = None if states is None else _stack_states(states)
+        kept = None if states is None else stack_states(states)
         return CommandRun(cost, next_plan, u, info, knots, clamped, kept)
 
     # -- compiled ---------------------------------------------------------------------------------
@@ -275,7 +281,7 @@ class CommandEngine:
         def advance(state, controls):
             states: list[Components] | None = [] if c.keep_states else None
             end, total = c.advance(Components(state[:nx].unbind(0)), state[nx], controls, states)
-            return (torch.stack([*end, total]),) + (() if states is None else (_stack_states(states),))
+            return (torch.stack([*end, total]),) + (() if states is None else (stack_states(states),))
 
         def finish(state, plan, knots_t, clamped):
             x = Components(state[:nx].unbind(0))
@@ -285,7 +291,7 @@ class CommandEngine:
 
         state, knots_t, clamped, *extra = self._call("sample", sample, [x, plan, drawn])
         controls = knots_t if same_layout else extra[0]
-        states = [_stack_states([Components(state[:nx].unbind(0))])] if c.keep_states else None
+        states = [stack_states([Components(state[:nx].unbind(0))])] if c.keep_states else None
         t = 0
         for length in chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk):
             state, *kept = self._call(("advance", length), advance, [state, controls[t : t + length]])

@@ -10,13 +10,13 @@ and identical in eager and compiled code. ``rng="torch"`` draws the normals with
 
 from __future__ import annotations
 
-import contextlib
 import math
 
 import torch
 from torch import Tensor
 
 from torch_mppi._checks import one_of, positive_definite
+from torch_mppi.compiled import untraced
 
 _M1, _M2 = 0x7FEB352D, 0x846CA68B - (1 << 32)  # the multipliers of the "lowbias32" hash, as int32
 
@@ -41,18 +41,9 @@ def hashed_indices(count: int, device: torch.device | str) -> Tensor:
     if found is None:
         if len(_hashed_indices) > 32:  # many sizes: keep the memory bounded
             _hashed_indices.clear()
-        with _untraced():  # a constant of a traced graph, not operations in it
+        with untraced():  # a constant of a traced graph, not operations in it
             found = _hashed_indices[key] = _hash32(torch.arange(count, dtype=torch.int32, device=device))
     return found
-
-
-def _untraced():
-    """A context in which tensor operations are not recorded by ``make_fx`` (no-op if unavailable)."""
-    try:
-        from torch.fx.experimental.proxy_tensor import disable_proxy_modes_tracing
-    except ImportError:  # pragma: no cover
-        return contextlib.nullcontext()
-    return disable_proxy_modes_tracing()
 
 
 def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:

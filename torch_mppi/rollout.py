@@ -65,6 +65,11 @@ def rollout_of(
     return x, total
 
 
+def stack_states(states: list[Components]) -> Tensor:
+    """The states a rollout kept, ``[n x Components of shape (..., K)]`` -> ``(..., K, n, nx)``."""
+    return torch.stack([s.stack() for s in states], dim=-2)
+
+
 def finite_or_inf(total: Tensor) -> Tensor:
     """``total`` with every non-finite entry replaced by ``+inf``."""
     return torch.where(torch.isfinite(total), total, torch.full_like(total, float("inf")))
@@ -106,12 +111,11 @@ def rollout(
     step_of = as_step(step)
     batch = controls.shape[:-2]
     x = Components(c.unsqueeze(-1).expand(batch) for c in x0.unbind(-1))
-    first = x
     layout = (controls.ndim - 2, controls.ndim - 1, *range(controls.ndim - 2))  # (T, nu, ..., K)
     noise = None if state_noise is None else state_noise.permute(layout)
     states: list[Components] | None = [x] if keep_states else None
     total = x0.new_zeros(batch)
-    x, total = rollout_of(system, step_of, first, controls.permute(layout), cost, dt, total, states, noise)
+    x, total = rollout_of(system, step_of, x, controls.permute(layout), cost, dt, total, states, noise)
     total = accumulate(total, cost.terminal_of(x), 1.0)
-    kept = None if states is None else torch.stack([torch.stack(tuple(s), dim=-1) for s in states], dim=-2)
+    kept = None if states is None else stack_states(states)
     return Rollout(cost=finite_or_inf(total), states=kept)

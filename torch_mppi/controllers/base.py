@@ -19,7 +19,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
-from torch_mppi.compiled import CommandEngine, k_inside, k_outside
+from torch_mppi.compiled import CommandEngine, k_inside, untraced
 from torch_mppi.controllers.gain import path_integral_gain
 from torch_mppi.costs import Cost
 from torch_mppi.integrators import get_integrator, get_step
@@ -280,12 +280,13 @@ class SamplingController:
         sample 0 with ``keep_nominal``: 1 and 0, and sample 1 with ``keep_zero``: 0 and 0)."""
         key = (self.num_samples, self.keep_nominal, self.keep_zero, self.model.dtype, self.model.device)
         if getattr(self, "_coefficients_key", None) != key:
-            a = torch.ones(self.num_samples, dtype=self.model.dtype, device=self.model.device)
-            b = a.clone()
-            if self.keep_nominal:
-                b[0] = 0.0
-            if self.keep_zero and self.num_samples > 1:
-                a[1], b[1] = 0.0, 0.0
+            with untraced():  # constants of a traced graph, not operations in it
+                a = torch.ones(self.num_samples, dtype=self.model.dtype, device=self.model.device)
+                b = a.clone()
+                if self.keep_nominal:
+                    b[0] = 0.0
+                if self.keep_zero and self.num_samples > 1:
+                    a[1], b[1] = 0.0, 0.0
             self._coefficients_key, self._coefficients = key, (a, b)
         return self._coefficients
 
@@ -317,19 +318,6 @@ class SamplingController:
             self.control_dt, self.substeps, self.interpolation, self.integrator_name, self.u_min, self.u_max,
             self.u_init, self.keep_nominal, self.keep_zero, self.keep_states,
         )
-
-    def sample_and_rollout(self, x: Tensor) -> Samples:
-        """Perturb the plan, clamp, and roll all samples out from ``x`` (eagerly; the plan is unchanged)."""
-        if self.plan is None or self.plan.shape[:-2] != x.shape[:-1]:
-            self.reset(tuple(x.shape[:-1]))
-        knots_t, clamped, controls = self.sample(self.plan, self.draw(self.plan))
-        knots = k_outside(knots_t)
-        x0 = self.start(x)
-        states = [x0] if self.keep_states else None
-        end, total = self.advance(x0, x.new_zeros(x0[0].shape), controls, states)
-        cost = finite_or_inf(accumulate(total, self.cost.terminal_of(end), 1.0))
-        kept = None if states is None else torch.stack([s.stack() for s in states], dim=-2)
-        return Samples(knots=knots, cost=cost, states=kept, clamped=clamped, plan=self.plan)
 
     def _sample_system_noise(self, x: Tensor) -> Samples:
         """Noise through ``B(x)``: every sample follows the plan, driven by its own ``B z sqrt(dt)``.
