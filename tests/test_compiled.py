@@ -134,3 +134,28 @@ def test_compiled_equals_eager_float32_acrobot():
     a, b = run(eager, x), run(fast, x)
     assert fast.compiled
     assert_same(a, b, rtol=1e-3, atol=1e-3)
+
+
+def test_graphs_are_called_without_the_runtime_wrappers_and_give_the_same_numbers(monkeypatch):
+    """compile_graph calls TorchInductor's generated code directly (constants lifted by AOTAutograd included)
+    where that returns what the wrapped call returns, and keeps the wrapped call where it does not."""
+    table = torch.arange(6, dtype=F32)
+
+    def fn(x):
+        with compiled.untraced():
+            constant = table * 2.0  # a constant of the graph, lifted to an input by AOTAutograd
+        return (x.sin() + constant, x.sum())
+
+    x = torch.linspace(-1.0, 1.0, 6, dtype=F32)
+    graph = compiled.compile_graph(fn, [x], numbers=False)
+    assert hasattr(graph, "wrapped")  # the direct call was taken (torch 2.13)
+    for y in (x, x * 3.0):
+        direct, wrapped = graph(y), graph.wrapped(y)
+        assert len(direct) == 2
+        for a, b in zip(direct, wrapped):
+            torch.testing.assert_close(a, b, rtol=0, atol=0)
+        torch.testing.assert_close(direct[0], fn(y)[0], rtol=1e-6, atol=1e-6)
+    monkeypatch.setattr(compiled, "_same_outputs", lambda a, b: False)  # a direct call that would differ
+    kept = compiled.compile_graph(fn, [x], numbers=False)
+    assert not hasattr(kept, "wrapped")
+    torch.testing.assert_close(kept(x)[0], graph(x)[0], rtol=0, atol=0)

@@ -121,7 +121,72 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
     options = {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "cpp.vec_isa_ok" or torch.device(
         example_inputs[0].device).type == "cpu"}
     with torch._inductor.config.patch(options), _plain_vec_isa():
-        return torch._inductor.compile(graph, fake)
+        compiled = torch._inductor.compile(graph, fake)
+    return direct_call(compiled, example_inputs)
+
+
+def _same_outputs(a: Any, b: Any) -> bool:
+    """Whether two tuples of tensors are equal: shapes, strides, dtypes, devices and values (NaN equal to NaN)."""
+    if not isinstance(a, (tuple, list)) or not isinstance(b, (tuple, list)) or len(a) != len(b):
+        return False
+    for x, y in zip(a, b):
+        if not (isinstance(x, Tensor) and isinstance(y, Tensor)):
+            return False
+        if (x.shape, x.stride(), x.dtype, x.device) != (y.shape, y.stride(), y.dtype, y.device):
+            return False
+        if not torch.equal(x, y) and not bool(((x == y) | (x.isnan() & y.isnan())).all()):
+            return False
+    return True
+
+
+def direct_call(compiled: Callable, example_inputs: list[Tensor]) -> Callable:
+    """``compiled`` (what ``torch._inductor.compile`` returned) as a function that calls TorchInductor's generated
+    code directly, without AOTAutograd's runtime wrappers (about 4 us a call of 11 on this CPU: a command makes a
+    dozen calls).
+
+    The generated code is found by watching one call of ``compiled`` on ``example_inputs`` (its ``OutputCode``,
+    a private class of TorchInductor) and used only where it returns exactly what the wrapped call returned (the
+    same tensors' shapes, strides and values): where anything differs or is missing (another torch release, a
+    graph whose outputs the wrappers rebuild), ``compiled`` itself is returned.
+    """
+    try:
+        from torch._inductor.output_code import CompiledFxGraph
+    except ImportError:  # pragma: no cover - another torch release
+        return compiled
+    seen: list[tuple[Any, list[Any]]] = []
+    original = CompiledFxGraph.__call__
+
+    def watched(self, inputs):
+        seen.append((self, list(inputs)))
+        return original(self, inputs)
+
+    CompiledFxGraph.__call__ = watched
+    try:
+        expected = compiled(*example_inputs)
+    finally:
+        CompiledFxGraph.__call__ = original
+    if len(seen) != 1 or getattr(seen[0][0], "current_callable", None) is None:
+        return compiled
+    inner, given = seen[0][0].current_callable, seen[0][1]
+    # the graph's constants (lifted by AOTAutograd) come first, then the inputs as they were given
+    lifted = given[: len(given) - len(example_inputs)]
+    if len(given) < len(example_inputs) or any(
+        not isinstance(a, Tensor) or a.data_ptr() != b.data_ptr() or a.shape != b.shape
+        for a, b in zip(given[len(lifted) :], example_inputs)
+    ):
+        return compiled
+    try:
+        found = inner([*lifted, *example_inputs])
+    except Exception:  # noqa: BLE001 - a calling convention we do not know: keep the wrapped call
+        return compiled
+    if not _same_outputs(tuple(found), tuple(expected)):
+        return compiled
+
+    def call(*inputs: Tensor) -> tuple[Tensor, ...]:
+        return inner([*lifted, *inputs])
+
+    call.wrapped = compiled  # type: ignore[attr-defined]
+    return call
 
 
 def warn_once(exc: Exception) -> None:
@@ -219,6 +284,7 @@ class CommandEngine:
         self.failed = False
         self._key: tuple | None = None
         self._graphs: dict[Any, Callable] = {}
+        self._chunks: dict[int, list[int]] = {}  # the chunk lengths of a rollout of so many steps
         self._info_names: list[str] = []
 
     @property
@@ -251,8 +317,9 @@ class CommandEngine:
 
     # -- compiled ---------------------------------------------------------------------------------
     def _call(self, name: Any, fn: Callable, inputs: list[Tensor]) -> tuple[Tensor, ...]:
-        """Run the graph ``name`` (compiling ``fn`` first if needed) on contiguous ``inputs``."""
-        inputs = [t if t.is_contiguous() else t.contiguous() for t in inputs]
+        """Run the graph ``name`` (compiling ``fn`` first if needed) on ``inputs``, which must be contiguous (the
+        graphs are specialised to contiguous inputs; the command's own tensors are, and ``x`` and ``plan`` are made
+        so before the first stage)."""
         graph = self._graphs.get(name)
         if graph is None:
             start = time.perf_counter()
@@ -265,7 +332,7 @@ class CommandEngine:
         c = self.controller
         key = (x.shape, x.dtype, x.device, drawn.shape, drawn.dtype, *c.compile_key())
         if self._key is None or not _same(key, self._key):
-            self._key, self._graphs = key, {}
+            self._key, self._graphs, self._chunks = key, {}, {}
         nx = c.model.nx
         same_layout = c.substeps == 1 and c.interpolation == "hold"  # the controls are the knots
 
@@ -289,15 +356,18 @@ class CommandEngine:
             self._info_names = list(info)
             return (cost, next_plan.contiguous(), u.contiguous(), *info.values())
 
+        x, plan = x.contiguous(), plan.contiguous()
         state, knots_t, clamped, *extra = self._call("sample", sample, [x, plan, drawn])
         controls = knots_t if same_layout else extra[0]
         states = [stack_states([Components(state[:nx].unbind(0))])] if c.keep_states else None
-        t = 0
-        for length in chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk):
-            state, *kept = self._call(("advance", length), advance, [state, controls[t : t + length]])
+        lengths = self._chunks.get(controls.shape[0])
+        if lengths is None:
+            lengths = self._chunks[controls.shape[0]] = chunk_lengths(
+                controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk)
+        for length, piece in zip(lengths, controls.split(lengths)):  # pieces of a contiguous (T, ...): contiguous
+            state, *kept = self._call(("advance", length), advance, [state, piece])
             if states is not None:
                 states.append(kept[0])
-            t += length
         out = self._call("finish", finish, [state, plan, knots_t, clamped])
         info = dict(zip(self._info_names, out[3:]))
         kept = None if states is None else torch.cat(states, dim=-2)
