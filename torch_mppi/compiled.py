@@ -60,6 +60,7 @@ INDUCTOR_OPTIONS = {
     "compile_threads": int(os.environ.get("TORCH_MPPI_COMPILE_THREADS", "1")),  # no worker pool to start
     "cpp.vec_isa_ok": True,  # trust the CPU's flags: no probe builds and probe processes on every start
     "max_fusion_size": 4096,  # fuse a whole chunk of steps into one loop (intermediates stay in registers)
+    "cpp.enable_loop_tail_vec": False,  # the last K % 16 samples by the scalar kernel: one code generation less
     "cpp.enable_floating_point_contract_flag": "fast",  # a * b + c as one FMA: a rollout chunk 0.9x as long
 }
 
