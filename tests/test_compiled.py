@@ -75,8 +75,10 @@ def test_compiled_equals_eager_float64_batched_episodes():
 
 def test_compiled_equals_eager_float32_cartpole():
     x = torch.tensor([0.2, 0.0, 0.5, 0.1], dtype=F32)
-    _, eager = controller(CartPole, F32, False, integrator="euler", horizon=8, dt=0.02, control_dt=0.02)
-    _, fast = controller(CartPole, F32, True, integrator="euler", horizon=8, dt=0.02, control_dt=0.02)
+    # K = 37: the last 37 % 16 samples of each row run through the scalar kernel
+    settings = dict(integrator="euler", horizon=8, dt=0.02, control_dt=0.02, num_samples=37)
+    _, eager = controller(CartPole, F32, False, **settings)
+    _, fast = controller(CartPole, F32, True, **settings)
     a, b = run(eager, x), run(fast, x)
     assert fast.compiled
     # float32: the compiled kernels sum in another order; the softmax of the costs amplifies that rounding
