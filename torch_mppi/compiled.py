@@ -13,7 +13,11 @@ the compiler behind ``torch.compile``) into fused C++ kernels (Triton on a GPU, 
 - calling the compiled graphs skips TorchDynamo (no guards: 10-20 us a call instead of 30-50 us for a
   ``torch.compile``'d function on this CPU), so the graphs are specialised to the controller's settings and
   shapes: they are rebuilt when :meth:`~torch_mppi.controllers.SamplingController.compile_key` or the shapes
-  change. Scalar parameters and cost constants are literals of the generated code.
+  change. Scalar parameters and cost constants are literals of the generated code. AOTAutograd's runtime
+  wrappers are skipped too where that is safe (:func:`direct_call`): a call then costs about 6 us;
+- the kernels are built with ``-ffp-contract=fast`` (products and sums as fused multiply-adds) and without
+  TorchInductor's vectorised tail kernels (the scalar kernel takes the last ``K % 16`` samples of a row): a
+  faster rollout and a shorter cold compile.
 
 Compiled graphs are kept in TorchInductor's on-disk caches (FX graph and AOTAutograd caches, on by default,
 under ``TORCHINDUCTOR_CACHE_DIR``), so a second process compiles much faster. If compiling fails (no C++
