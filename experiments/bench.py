@@ -150,12 +150,12 @@ def episode_table(args) -> str:
     for compile in (False, True):
         model, ctrl = default_controller(compile=compile)
         plant = mismatched(model, 0.1)
-        simulate(ctrl, plant, model.hanging(), duration=0.02)  # compile (if asked) outside the timing
+        warm_up = simulate(ctrl, plant, model.hanging(), duration=0.02)  # compile (if asked) outside the timing
         start = time.perf_counter()
         episode = simulate(ctrl, plant, model.hanging(), duration=10.0, control_noise_std=1.0)
         wall = time.perf_counter() - start
         metrics = evaluate(model, episode)
-        results[compile] = (wall, float(episode.compute_time.median()), metrics, episode.compile_seconds)
+        results[compile] = (wall, float(episode.compute_time.median()), metrics, warm_up.compile_seconds)
     (we, ce, me, _), (wc, cc, mc, sc) = results[False], results[True]
     rows.append(f"| default 10 s acrobot episode, K=1024: real-time factor | {10 / we:.1f}x | {10 / wc:.1f}x |")
     rows.append(f"| median command (ms) | {ce * 1e3:.2f} | {cc * 1e3:.2f} |")

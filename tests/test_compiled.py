@@ -123,7 +123,10 @@ def test_compiled_closed_loop_follows_the_eager_one():
     x0 = model.hanging().expand(2, 4).contiguous()
     a = simulate(eager, plant, x0, duration=0.1, control_noise_std=1.0, process_noise_std=0.1)
     b = simulate(fast, plant, x0, duration=0.1, control_noise_std=1.0, process_noise_std=0.1)
-    assert b.compile_seconds > fast.compile_seconds > 0
+    assert b.compile_seconds > fast.compile_seconds > 0  # the command's and the plant step's compiling
+    assert float(b.compute_time.sum()) < 0.5 * b.compile_seconds  # compiling is left out of the command times
+    again = simulate(fast, plant, x0, duration=0.05, control_noise_std=1.0, process_noise_std=0.1)
+    assert again.compile_seconds == 0.0  # compiled already: nothing compiles in a second episode
     torch.testing.assert_close(b.states, a.states, rtol=1e-9, atol=1e-9)
     torch.testing.assert_close(b.costs, a.costs, rtol=1e-9, atol=1e-9)
 

@@ -20,7 +20,8 @@ from torch_mppi.run import CONF_DIR, run
 TINY = ["controller.num_samples=16", "sim.duration=0.1", "progress=false"]
 METRIC_KEYS = {
     "status", "success", "swingup_time", "final_state", "cost", "energy", "effort", "smoothness",
-    "compute_ms_p50", "compute_ms_p95", "realtime_factor", "overrides", "swept", "summary",
+    "compute_ms_p50", "compute_ms_p95", "realtime_factor", "overrides", "swept", "summary", "compiled",
+    "compile_seconds",
 }  # fmt: skip
 MANIFEST_KEYS = {"seed", "git_commit", "packages", "torch_threads", "cpu", "gpu", "start_time", "end_time"}
 
@@ -39,6 +40,7 @@ def test_run_writes_every_output(tmp_path):
     assert METRIC_KEYS <= set(metrics) and metrics["status"] == "ok"
     assert metrics["success"] is False and metrics["swingup_time"] is None  # 0.1 s cannot swing up
     assert metrics["swept"] == {"sim.seed": "0"} and metrics["steps"] == 10
+    assert metrics["compiled"] is False and metrics["compile_seconds"] == 0.0  # eager unless controller.compile
     assert json.loads((tmp_path / "metrics.json").read_text()) == json.loads(json.dumps(metrics))
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert MANIFEST_KEYS <= set(manifest) and manifest["end_time"] and manifest["status"] == "ok"
@@ -57,6 +59,19 @@ def test_run_is_deterministic(tmp_path):
     with np.load(tmp_path / "a" / "episode.npz") as a, np.load(tmp_path / "b" / "episode.npz") as b:
         for key in ("states", "commands", "applied", "costs"):
             np.testing.assert_array_equal(a[key], b[key])
+
+
+def test_compiled_run_reports_its_compile_time_and_follows_the_eager_run(tmp_path):
+    """controller.compile=true: the command (and the plant's step) compiled, the time it took in metrics.json
+    and the summary line, left out of the command times; the episode is the eager one up to float32 rounding."""
+    eager = run(compose_cfg("system=cartpole", *TINY), tmp_path / "eager")
+    fast = run(compose_cfg("system=cartpole", "controller.compile=true", *TINY), tmp_path / "compiled")
+    assert fast["compiled"] is True and fast["compile_seconds"] > 0.5
+    assert eager["compiled"] is False and fast["cost"] == pytest.approx(eager["cost"], rel=1e-3)
+    assert f"compiled in {fast['compile_seconds']:.1f} s" in fast["summary"]
+    assert fast["compute_ms_p95"] < 1e3 * fast["compile_seconds"]  # compiling is not in the command times
+    with np.load(tmp_path / "eager" / "episode.npz") as a, np.load(tmp_path / "compiled" / "episode.npz") as b:
+        np.testing.assert_allclose(b["states"], a["states"], rtol=1e-3, atol=1e-3)
 
 
 def test_config_error_is_recorded_before_any_rollout(tmp_path):

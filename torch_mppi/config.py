@@ -148,6 +148,8 @@ class MPPIConfig:
     u_max: float | None = None
     u_init: float = 0.0
     seed: int = "${sim.seed}"  # type: ignore[assignment]
+    compile: bool = False  # the command compiled by TorchInductor (torch_mppi.compiled): cold first run ~15-25 s
+    compile_chunk: int | None = None  # model steps per compiled piece of the rollout (None: from the integrator)
 
 
 @dataclass

@@ -191,7 +191,7 @@ def _times(x: float) -> str:
 
 
 def summary(name: str, metrics: dict[str, Any]) -> str:
-    """One line: ``acrobot: success, swing-up 3.2 s, 0.7 ms/step, 14x real time``."""
+    """One line: ``acrobot: success, swing-up 3.2 s, 0.7 ms/step, 14x real time, compiled in 14.2 s``."""
     if metrics.get("status") not in (None, "ok"):
         return f"{name}: {metrics['status']}: {metrics.get('error')}"
     t_up = metrics.get("swingup_time")
@@ -217,4 +217,6 @@ def summary(name: str, metrics: dict[str, Any]) -> str:
         parts.append(f"{ms:.1f} ms/step")
     if rtf is not None:
         parts.append(f"{_times(rtf)}x real time")
+    if metrics.get("compiled"):
+        parts.append(f"compiled in {metrics.get('compile_seconds') or 0.0:.1f} s")
     return ", ".join(parts)

@@ -153,6 +153,8 @@ def run(
         steps=steps,
         wall_time=time.perf_counter() - started,
         kept_plan_count=episode.kept_plan_count,
+        compiled=bool(built.controller.compiled),  # false where compile was asked for and failed (eager instead)
+        compile_seconds=episode.compile_seconds,  # left out of compute_ms_* and realtime_factor
         max_tip_height=float(built.model.tip_height(episode.states).max()),
         upright_tip_height=built.model.max_tip_height,
     )

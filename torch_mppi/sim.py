@@ -32,7 +32,8 @@ class Episode:
     ``time (T + 1,)`` s; ``states (..., T + 1, nx)``; ``commands (..., T, nu)`` what the controller sent;
     ``applied (..., T, nu)`` what reached the plant (command + perturbation); ``costs (..., T)`` the
     controller's running cost ``q(x_{t+1}, u_t)``; ``diagnostics``: name -> ``(..., T)``; ``compute_time (T,)``
-    seconds per command; ``dt`` the control period.
+    seconds per command, compiling excluded; ``dt`` the control period; ``compile_seconds``: seconds spent
+    compiling during the episode (the controller's command and the plant's step; 0 when nothing compiled).
     """
 
     time: Tensor
@@ -141,8 +142,9 @@ def simulate(
         progress: called as ``progress(step, total)`` after each step.
         compile: compile the plant's step and the episode's cost (:mod:`torch_mppi.compiled`); by default
             when the controller's command is compiled. The plant's parameters are inputs of the compiled
-            step, so one compilation serves every plant of the same shapes. Compile time is in the episode's
-            ``compile_seconds`` (with the controller's).
+            step, so one compilation serves every plant of the same shapes. Time spent compiling during the
+            episode (the command's and the step's) is the episode's ``compile_seconds``, and is left out of
+            its ``compute_time``.
     """
     dt = controller.control_dt if dt is None else _checks.positive("dt", dt)
     _checks.positive("duration", duration)
@@ -167,10 +169,13 @@ def simulate(
     if compile is None:
         compile = bool(getattr(controller, "compiled", False))
     compiled_step = _compiled_plant_step(plant, controller.cost, substeps, h) if compile else None
-    compile_before = compiled_step.compile_seconds if compiled_step is not None else 0.0
+    step_compile_before = compiled_step.compile_seconds if compiled_step is not None else 0.0
+    command_compile_before = command_compile = float(getattr(controller, "compile_seconds", 0.0))
     no_noise = x.new_zeros(0)
     for k in range(steps):
         u, info = controller.command(x)
+        compiled_now = float(getattr(controller, "compile_seconds", 0.0))
+        compiling, command_compile = compiled_now - command_compile, compiled_now
         noise = control_noise_std * torch.randn(u.shape, generator=gen, dtype=u.dtype, device=u.device)
         u_plant = u + noise
         w = no_noise
@@ -183,7 +188,7 @@ def simulate(
         costs.append(cost)
         commands.append(u)
         applied.append(u_plant)
-        times.append(info.wall_time)
+        times.append(info.wall_time - compiling)
         for name, value in info.as_dict().items():
             if name != "wall_time":
                 diags.setdefault(name, []).append(torch.as_tensor(value))
@@ -203,6 +208,6 @@ def simulate(
         compute_time=torch.tensor(times, dtype=torch.float64),
         dt=dt,
         kept_plan_count=controller.kept_plan_count,
-        compile_seconds=getattr(controller, "compile_seconds", 0.0)
-        + (compiled_step.compile_seconds - compile_before if compiled_step is not None else 0.0),
+        compile_seconds=command_compile - command_compile_before
+        + (compiled_step.compile_seconds - step_compile_before if compiled_step is not None else 0.0),
     )
