@@ -201,7 +201,7 @@ class Recorder:
         states = _first(samples.states, 3)  # (K, T + 1, nx)
         weights = getattr(controller, "last_weights", None)
         w = _first(weights, 1) if weights is not None else torch.softmax(-_first(samples.cost, 1), -1)
-        chosen = self._choose(w)
+        chosen = self._choose(w.detach().cpu())
         horizon = states.shape[-2]
         stride = max(1, math.ceil((horizon - 1) / (self.max_points - 1)))
         times = torch.cat((torch.arange(0, horizon - 1, stride), torch.tensor([horizon - 1])))  # every stride-th, last
@@ -210,15 +210,16 @@ class Recorder:
         else:
             plan = torch.einsum("k,ktx->tx", w.to(states.dtype), states)  # sum_k w_k x_k(t)
         dt = controller.control_dt if self.dt is None else self.dt
+        on = states.device  # what is kept is moved to the CPU (a no-op there): drawing happens on the CPU
         self._buffer.append({
             "step": step,
             "time": step * dt,
-            "x": x_k.detach(),
-            "paths": states[chosen][:, times].detach(),  # (S, P, nx)
-            "weights": w[chosen].detach(),
-            "plan": plan[times].detach(),
-            "x_next": _first(x_next, 1).detach(),
-            "u": _first(u, 1).detach(),
+            "x": x_k.detach().cpu(),
+            "paths": states[chosen.to(on)][:, times.to(on)].detach().cpu(),  # (S, P, nx)
+            "weights": w.detach().cpu()[chosen],
+            "plan": plan[times.to(plan.device)].detach().cpu(),
+            "x_next": _first(x_next, 1).detach().cpu(),
+            "u": _first(u, 1).detach().cpu(),
             "sampler": [getattr(diagnostics, name) for name in _SAMPLER_SERIES],
             "compute_ms": 1e3 * float(diagnostics.wall_time),
         })
@@ -259,10 +260,11 @@ class Recorder:
         s, p = paths.shape[1], paths.shape[2]
         batch = torch.cat((x, paths.reshape(-1, nx).to(x.dtype), plans.reshape(-1, nx).to(x.dtype)))
         links = [*self.drawn_links, self.kinematics.end_link]
+        on = self.system.device  # the kinematics and the cost live on the system's device
         with torch.no_grad():
             T = self.kinematics.transforms(self.kinematics.joints(batch), links)
-            running = self._cost.running(x_next, u).reshape(n)
-        T = T.numpy().astype(np.float32)
+            running = self._cost.running(x_next.to(on), u.to(on)).reshape(n).cpu()
+        T = T.cpu().numpy().astype(np.float32)
         tips = T[:, -1, :3, 3]
         history = np.concatenate((self._trail, tips[:n]))  # the trail so far, then this batch's tips
         ends = np.arange(len(self._trail) + 1, len(history) + 1)
