@@ -71,6 +71,9 @@ def test_compiled_equals_eager_float64_batched_episodes():
     a, b = run(eager, x), run(fast, x)
     assert fast.compiled and fast.compile_seconds > 0
     assert_same(a, b, rtol=1e-9, atol=1e-9)
+    # what the update keeps for recording is this command's, not the traced one's
+    torch.testing.assert_close(fast.last_weights, eager.last_weights, rtol=1e-9, atol=1e-9)
+    torch.testing.assert_close(fast.last_updated_plan, eager.last_updated_plan, rtol=1e-9, atol=1e-9)
 
 
 def test_compiled_equals_eager_float32_cartpole():

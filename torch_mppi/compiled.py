@@ -360,7 +360,8 @@ class CommandEngine:
             x = Components(state[:nx].unbind(0))
             cost, next_plan, u, info = c.finish(x, state[nx], plan, k_outside(knots_t), clamped)
             self._info_names = list(info)
-            return (cost, next_plan.contiguous(), u.contiguous(), *info.values())
+            kept = [getattr(c, name) for name in c.kept_by_update]  # set by the update just traced
+            return (cost, next_plan.contiguous(), u.contiguous(), *info.values(), *(t.contiguous() for t in kept))
 
         x, plan = x.contiguous(), plan.contiguous()
         state, knots_t, clamped, *extra = self._call("sample", sample, [x, plan, drawn])
@@ -375,6 +376,9 @@ class CommandEngine:
             if states is not None:
                 states.append(kept[0])
         out = self._call("finish", finish, [state, plan, knots_t, clamped])
-        info = dict(zip(self._info_names, out[3:]))
+        n = 3 + len(self._info_names)
+        info = dict(zip(self._info_names, out[3:n]))
+        for name, value in zip(c.kept_by_update, out[n:]):
+            setattr(c, name, value)  # what the traced update set holds the values of the trace, not of this command
         kept = None if states is None else torch.cat(states, dim=-2)
         return CommandRun(out[0], out[1], out[2], info, k_outside(knots_t), clamped, kept)

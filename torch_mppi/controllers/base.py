@@ -110,6 +110,10 @@ class SamplingController:
         compile_chunk: model steps per compiled piece of the rollout (default: chosen from the integrator).
     """
 
+    #: attributes :meth:`update` sets for recording (e.g. the weights); a compiled command returns them from its
+    #: last graph and sets them after each command, as the eager update does
+    kept_by_update: tuple[str, ...] = ()
+
     def __init__(
         self,
         model: ControlAffineSystem,

@@ -54,6 +54,8 @@ class MPPI(SamplingController):
         **kwargs: the arguments of :class:`SamplingController`.
     """
 
+    kept_by_update = ("last_weights", "last_updated_plan")
+
     def __init__(
         self,
         *args,
