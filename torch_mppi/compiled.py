@@ -290,7 +290,6 @@ class CommandEngine:
         self.failed = False
         self._key: tuple | None = None
         self._graphs: dict[Any, Callable] = {}
-        self._chunks: dict[int, list[int]] = {}  # the chunk lengths of a rollout of so many steps
         self._info_names: list[str] = []
 
     @property
@@ -338,7 +337,7 @@ class CommandEngine:
         c = self.controller
         key = (x.shape, x.dtype, x.device, drawn.shape, drawn.dtype, *c.compile_key())
         if self._key is None or not _same(key, self._key):
-            self._key, self._graphs, self._chunks = key, {}, {}
+            self._key, self._graphs = key, {}
         nx = c.model.nx
         same_layout = c.substeps == 1 and c.interpolation == "hold"  # the controls are the knots
 
@@ -367,10 +366,7 @@ class CommandEngine:
         state, knots_t, clamped, *extra = self._call("sample", sample, [x, plan, drawn])
         controls = knots_t if same_layout else extra[0]
         states = [stack_states([Components(state[:nx].unbind(0))])] if c.keep_states else None
-        lengths = self._chunks.get(controls.shape[0])
-        if lengths is None:
-            lengths = self._chunks[controls.shape[0]] = chunk_lengths(
-                controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk)
+        lengths = chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk)
         for length, piece in zip(lengths, controls.split(lengths)):  # pieces of a contiguous (T, ...): contiguous
             state, *kept = self._call(("advance", length), advance, [state, piece])
             if states is not None:

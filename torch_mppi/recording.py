@@ -201,7 +201,8 @@ class Recorder:
         states = _first(samples.states, 3)  # (K, T + 1, nx)
         weights = getattr(controller, "last_weights", None)
         w = _first(weights, 1) if weights is not None else torch.softmax(-_first(samples.cost, 1), -1)
-        chosen = self._choose(w.detach().cpu())
+        w_cpu = w.detach().cpu()  # what is kept is on the CPU (a no-op there): drawing happens on the CPU
+        chosen = self._choose(w_cpu)
         horizon = states.shape[-2]
         stride = max(1, math.ceil((horizon - 1) / (self.max_points - 1)))
         times = torch.cat((torch.arange(0, horizon - 1, stride), torch.tensor([horizon - 1])))  # every stride-th, last
@@ -210,13 +211,13 @@ class Recorder:
         else:
             plan = torch.einsum("k,ktx->tx", w.to(states.dtype), states)  # sum_k w_k x_k(t)
         dt = controller.control_dt if self.dt is None else self.dt
-        on = states.device  # what is kept is moved to the CPU (a no-op there): drawing happens on the CPU
+        on = states.device
         self._buffer.append({
             "step": step,
             "time": step * dt,
             "x": x_k.detach().cpu(),
             "paths": states[chosen.to(on)][:, times.to(on)].detach().cpu(),  # (S, P, nx)
-            "weights": w.detach().cpu()[chosen],
+            "weights": w_cpu[chosen],
             "plan": plan[times.to(plan.device)].detach().cpu(),
             "x_next": _first(x_next, 1).detach().cpu(),
             "u": _first(u, 1).detach().cpu(),

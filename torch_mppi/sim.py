@@ -169,13 +169,16 @@ def simulate(
     if compile is None:
         compile = bool(getattr(controller, "compiled", False))
     compiled_step = _compiled_plant_step(plant, controller.cost, substeps, h) if compile else None
-    step_compile_before = compiled_step.compile_seconds if compiled_step is not None else 0.0
-    command_compile_before = command_compile = float(getattr(controller, "compile_seconds", 0.0))
+    def compiled_so_far() -> float:  # seconds the controller and the plant's step have spent compiling
+        step = compiled_step.compile_seconds if compiled_step is not None else 0.0
+        return float(getattr(controller, "compile_seconds", 0.0)) + step
+
+    compile_start = compiled_so_far()
     no_noise = x.new_zeros(0)
     for k in range(steps):
+        before = compiled_so_far()
         u, info = controller.command(x)
-        compiled_now = float(getattr(controller, "compile_seconds", 0.0))
-        compiling, command_compile = compiled_now - command_compile, compiled_now
+        compiling = compiled_so_far() - before  # inside the command's wall time
         noise = control_noise_std * torch.randn(u.shape, generator=gen, dtype=u.dtype, device=u.device)
         u_plant = u + noise
         w = no_noise
@@ -208,6 +211,5 @@ def simulate(
         compute_time=torch.tensor(times, dtype=torch.float64),
         dt=dt,
         kept_plan_count=controller.kept_plan_count,
-        compile_seconds=command_compile - command_compile_before
-        + (compiled_step.compile_seconds - step_compile_before if compiled_step is not None else 0.0),
+        compile_seconds=compiled_so_far() - compile_start,
     )

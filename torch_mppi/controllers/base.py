@@ -371,8 +371,7 @@ class SamplingController:
             return u, Diagnostics(clamped=samples.clamped, wall_time=time.perf_counter() - start, **info)
         with torch.no_grad():
             run = self.engine.run(x, self.plan, self.draw(self.plan))
-        kept_plan = run.info["kept_plan"]
-        self.kept_plan_count += int(kept_plan if kept_plan.ndim == 0 else kept_plan.sum())
+        self.kept_plan_count += int(run.info["kept_plan"].sum())
         self.last_samples = Samples(run.knots, run.cost, run.states, run.clamped, plan=self.plan)
         self.plan = run.plan
         return run.u, Diagnostics(clamped=run.clamped, wall_time=time.perf_counter() - start, **run.info)
