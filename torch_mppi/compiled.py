@@ -42,6 +42,7 @@ from torch import Tensor
 from torch_mppi.integrators import EVALUATIONS
 from torch_mppi.rollout import stack_states
 from torch_mppi.systems.base import Components, as_numbers
+from torch_mppi.trig import register_lowering
 
 CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
 _warned = False
@@ -106,6 +107,38 @@ def _plain_vec_isa():
         isa.valid_vec_isa_list = original
 
 
+@contextlib.contextmanager
+def _dtype_rules_once():
+    """While compiling: set TorchInductor's table of dtype rules up once, not before every generated operation.
+
+    ``DtypePropagationOpsHandler`` is a singleton whose ``__init__`` rebuilds the table of rules (a few hundred
+    attributes and a check of them) each time the code generator asks for it, which is once per operation of
+    every loop body: a fifth of the compile time of a rollout chunk. The table does not change, so after the
+    first build ``__init__`` is skipped; any failure leaves the class untouched.
+    """
+    try:
+        from torch._inductor.dtype_propagation import DtypePropagationOpsHandler as handler
+    except ImportError:  # pragma: no cover
+        yield
+        return
+    original = handler.__dict__.get("__init__")
+    if original is None or not callable(original):  # pragma: no cover
+        yield
+        return
+    built: list[int] = []
+
+    def init_once(self) -> None:
+        if id(self) not in built:
+            original(self)
+            built.append(id(self))
+
+    handler.__init__ = init_once
+    try:
+        yield
+    finally:
+        handler.__init__ = original
+
+
 def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Tensor], numbers: bool = True
                   ) -> Callable:
     """``fn`` (tensors in, a tuple of tensors out) traced at ``example_inputs`` and compiled by TorchInductor.
@@ -120,13 +153,14 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
     from torch.fx.experimental.proxy_tensor import make_fx
     from torch.fx.experimental.symbolic_shapes import ShapeEnv
 
+    register_lowering()  # torch_mppi::sin_cos_v1 as arithmetic fused into its consumers
     with as_numbers() if numbers else contextlib.nullcontext():  # scalars become literals of the generated code
         graph = make_fx(fn)(*example_inputs)
     mode = FakeTensorMode(shape_env=ShapeEnv())
     fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
     options = {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "cpp.vec_isa_ok" or torch.device(
         example_inputs[0].device).type == "cpu"}
-    with torch._inductor.config.patch(options), _plain_vec_isa():
+    with torch._inductor.config.patch(options), _plain_vec_isa(), _dtype_rules_once():
         compiled = torch._inductor.compile(graph, fake)
     return direct_call(compiled, example_inputs)
 

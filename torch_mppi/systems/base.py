@@ -17,6 +17,8 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
+from torch_mppi.trig import sin_cos
+
 
 class Components(tuple):
     """The components ``(x_0, ..., x_{n-1})`` of a batch of states, each a tensor of the batch shape.
@@ -48,10 +50,17 @@ class Components(tuple):
         return memo[key]
 
     def sin(self, i: int) -> Tensor:
+        if _polynomial_trig(self[i]):
+            return self._sin_cos(i)[0]
         return self.cached(("sin", i), lambda: torch.sin(self[i]))
 
     def cos(self, i: int) -> Tensor:
+        if _polynomial_trig(self[i]):
+            return self._sin_cos(i)[1]
         return self.cached(("cos", i), lambda: torch.cos(self[i]))
+
+    def _sin_cos(self, i: int) -> tuple[Tensor, Tensor]:
+        return self.cached(("sin_cos", i), lambda: sin_cos(self[i], fused=True))
 
     def sin_cos_sum(self, i: int, j: int) -> tuple[Tensor, Tensor]:
         """``sin(x_i + x_j)`` and ``cos(x_i + x_j)``: in compiled code from the sines and cosines of ``x_i`` and
@@ -106,6 +115,20 @@ def pair_forms(cls: type, base: type, pairs: Sequence[tuple[str, str]]) -> None:
 
 _constants: dict[tuple, Tensor] = {}
 _as_numbers = False
+
+
+def _polynomial_trig(x: Tensor) -> bool:
+    """Whether sines and cosines of ``x`` come from :func:`~torch_mppi.trig.sin_cos`'s fused operator: in float32
+    CPU code traced for compiling (there the pair costs about half of the compiler's two calls)."""
+    return _as_numbers and x.dtype == torch.float32 and x.device.type == "cpu"
+
+
+def sin_and_cos(x: Tensor) -> tuple[Tensor, Tensor]:
+    """``(sin x, cos x)``: the fused polynomial of :mod:`torch_mppi.trig` where :func:`_polynomial_trig` says so,
+    else ``torch.sin`` and ``torch.cos``."""
+    if _polynomial_trig(x):
+        return sin_cos(x, fused=True)
+    return torch.sin(x), torch.cos(x)
 
 
 def constant(value: float, like: Tensor) -> Tensor | float:
