@@ -39,10 +39,10 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from torch_mppi.fastmath import register_lowering
 from torch_mppi.integrators import EVALUATIONS
 from torch_mppi.rollout import stack_states
 from torch_mppi.systems.base import Components, as_numbers
-from torch_mppi.trig import register_lowering
 
 CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
 _warned = False

@@ -17,7 +17,7 @@ from torch import Tensor
 
 from torch_mppi._checks import one_of, positive_definite
 from torch_mppi.compiled import untraced
-from torch_mppi.systems.base import sin_and_cos
+from torch_mppi.systems.base import fast_log, sin_and_cos
 
 _M1, _M2 = 0x7FEB352D, 0x846CA68B - (1 << 32)  # the multipliers of the "lowbias32" hash, as int32
 
@@ -61,7 +61,7 @@ def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
     n = (count + 1) // 2
     bits = (_hash32(hashed_indices(2 * n, key.device) ^ key) >> 8) & 0xFFFFFF
     uniform = bits.to(dtype) * 2.0**-24 + 2.0**-25
-    radius = torch.sqrt(-2.0 * torch.log(uniform[:n]))
+    radius = torch.sqrt(-2.0 * fast_log(uniform[:n]))
     sin, cos = sin_and_cos((2 * math.pi) * uniform[n:])
     return torch.cat((radius * cos, radius * sin))[:count]
 

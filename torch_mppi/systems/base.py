@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
-from torch_mppi.trig import sin_cos
+from torch_mppi.fastmath import log, sin_cos
 
 
 class Components(tuple):
@@ -50,12 +50,12 @@ class Components(tuple):
         return memo[key]
 
     def sin(self, i: int) -> Tensor:
-        if _polynomial_trig(self[i]):
+        if _fast_math(self[i]):
             return self._sin_cos(i)[0]
         return self.cached(("sin", i), lambda: torch.sin(self[i]))
 
     def cos(self, i: int) -> Tensor:
-        if _polynomial_trig(self[i]):
+        if _fast_math(self[i]):
             return self._sin_cos(i)[1]
         return self.cached(("cos", i), lambda: torch.cos(self[i]))
 
@@ -117,16 +117,23 @@ _constants: dict[tuple, Tensor] = {}
 _as_numbers = False
 
 
-def _polynomial_trig(x: Tensor) -> bool:
-    """Whether sines and cosines of ``x`` come from :func:`~torch_mppi.trig.sin_cos`'s fused operator: in float32
+def _fast_math(x: Tensor) -> bool:
+    """Whether sines and cosines of ``x`` come from :func:`~torch_mppi.fastmath.sin_cos`'s fused operator: in float32
     CPU code traced for compiling (there the pair costs about half of the compiler's two calls)."""
     return _as_numbers and x.dtype == torch.float32 and x.device.type == "cpu"
 
 
+def fast_log(x: Tensor) -> Tensor:
+    """``log x`` (positive ``x``): the fused polynomial of :mod:`torch_mppi.fastmath` where
+    :func:`_fast_math` says so (the compiler's SLEEF logarithm costs about 1.5 times as much), else
+    ``torch.log``."""
+    return log(x, fused=True) if _fast_math(x) else torch.log(x)
+
+
 def sin_and_cos(x: Tensor) -> tuple[Tensor, Tensor]:
-    """``(sin x, cos x)``: the fused polynomial of :mod:`torch_mppi.trig` where :func:`_polynomial_trig` says so,
+    """``(sin x, cos x)``: the fused polynomial of :mod:`torch_mppi.fastmath` where :func:`_fast_math` says so,
     else ``torch.sin`` and ``torch.cos``."""
-    if _polynomial_trig(x):
+    if _fast_math(x):
         return sin_cos(x, fused=True)
     return torch.sin(x), torch.cos(x)
 

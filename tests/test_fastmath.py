@@ -1,12 +1,12 @@
-"""The polynomial sine and cosine of compiled float32 code, against float64 ``torch.sin`` and ``torch.cos``."""
+"""The polynomial sine, cosine and logarithm of compiled float32 code, against float64 torch."""
 
 import math
 
 import torch
 
 from torch_mppi.compiled import compile_graph
-from torch_mppi.systems.base import Components, as_numbers, sin_and_cos
-from torch_mppi.trig import register_lowering, sin_cos
+from torch_mppi.fastmath import log, register_lowering, sin_cos
+from torch_mppi.systems.base import Components, as_numbers, fast_log, sin_and_cos
 
 
 def angles(limit: float, n: int = 200_000) -> torch.Tensor:
@@ -59,3 +59,23 @@ def test_dtype_rules_patch_is_undone_after_compiling():
     before = DtypePropagationOpsHandler.__dict__["__init__"]
     compile_graph(lambda t: (t * 2.0 + 1.0,), [torch.ones(8)])
     assert DtypePropagationOpsHandler.__dict__["__init__"] is before
+
+
+def uniforms() -> torch.Tensor:
+    """Box-Muller's uniforms (24-bit, in (0, 1)), powers of two and the ends of the mantissa's halving."""
+    g = torch.Generator().manual_seed(4)
+    bits = torch.randint(0, 2**24, (200_000,), generator=g)
+    special = torch.tensor([1.0, 2.0, 0.5, 2.0**-25, 1.4142134, 1.4142135, 1.4142137, 3e-38, 7.5, 1e30])
+    return torch.cat((bits.to(torch.float32) * 2.0**-24 + 2.0**-25, special))
+
+
+def test_log_is_accurate_to_float32_eagerly_and_compiled():
+    x = uniforms()
+    exact = x.double().log()
+    graph = compile_graph(lambda t: (log(t, fused=True),), [x])
+    for got in (log(x), graph(x)[0]):
+        assert float(((got.double() - exact).abs() / exact.abs().clamp(min=1e-30)).max()) < 1e-7
+        assert float(got[x == 1.0].abs().max()) == 0.0
+    assert torch.equal(torch.ops.torch_mppi.log_v1(x), torch.log(x))  # run as it is: torch.log
+    with as_numbers():
+        assert torch.equal(fast_log(x.double()), torch.log(x.double()))  # float64: torch.log

@@ -1,0 +1,173 @@
+"""Sine, cosine and logarithm from plain arithmetic, for compiled float32 CPU code.
+
+TorchInductor compiles ``torch.sin``, ``torch.cos`` and ``torch.log`` on the CPU to SLEEF calls: a sine and a
+cosine of one angle are two calls with a range reduction each (in the acrobot's rollout about two thirds of
+a step), and Box-Muller's logarithm was a third of the sampling. :func:`sin_cos_of` reduces the angle once and
+evaluates both on ``[-pi/4, pi/4]`` with short polynomials; :func:`log_of` takes the exponent from the bits and
+a polynomial of the mantissa (both after Cephes' ``sinf``, ``cosf`` and ``logf``).
+
+In a traced graph (``fused=True``) each is one operator, ``torch_mppi::sin_cos_v1`` and ``torch_mppi::log_v1``,
+that :func:`register_lowering` teaches TorchInductor to generate as these few dozen arithmetic operations,
+fused into the loop of their consumers. Written as tensor operations instead, the compiler would inline every
+shared intermediate (the reduced angle, its square) into each of its uses, over and over: a rollout chunk
+took three times as long to compile. Without the lowering (another torch, or its internals moved) the
+operators run as ``torch.sin``, ``torch.cos`` and ``torch.log``: slower, the same values to 1e-7.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import torch
+from torch import Tensor
+
+# pi/2 in two float32 parts (Cody and Waite): n * _PIO2_A is exact for |n| < 2^15, and the rounding of
+# _PIO2_B (3e-11) adds n * 3e-11 to the reduced angle
+_PIO2_A, _PIO2_B = 1.5703125, 4.8382679e-4
+# minimax polynomials on [-pi/4, pi/4] (Cephes' sinf and cosf): sin r = r + r^3 S(r^2), cos r = 1 - r^2/2 + r^4 C(r^2)
+_S = (-1.6666654611e-1, 8.3321608736e-3, -1.9515295891e-4)
+_C = (4.166664568298827e-2, -1.388731625493765e-3, 2.443315711809948e-5)
+# log(1 + f) = f - f^2/2 + f^3 P(f) on [sqrt(1/2) - 1, sqrt(2) - 1] (Cephes' logf), and ln 2 in two parts
+_P = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1, -1.6668057665e-1,
+      2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1)
+_LN2_A, _LN2_B = 0.693359375, -2.12194440e-4
+
+
+def sin_cos_of(x: Any, k: Callable[[float], Any], round_: Callable, floor_: Callable) -> tuple[Any, Any]:
+    """``(sin x, cos x)`` from arithmetic on ``x`` (a tensor, or a value of TorchInductor's ``ops``).
+
+    ``k`` makes a constant, ``round_`` rounds half to even, ``floor_`` floors. ``x = n pi/2 + r`` with
+    ``n = round(2x / pi)`` and ``|r| <= pi/4``; the quadrant ``n mod 4`` swaps and negates the polynomial values
+    of ``sin r`` and ``cos r``. In float32 the largest error for ``|x| <= 4000`` is 1.2e-7 compiled (with FMAs)
+    and 1.5e-7 as tensor operations (the compiler's SLEEF sine: 1.0e-7, eager ``torch.sin``: 3.6e-8); the
+    reduction loses about ``|x| * 2^-24`` beyond that.
+    """
+    n = round_(x * k(2 / math.pi))
+    r = (x - n * k(_PIO2_A)) - n * k(_PIO2_B)
+    r2 = r * r
+    s = r + r * r2 * (k(_S[0]) + r2 * (k(_S[1]) + r2 * k(_S[2])))
+    c = k(1.0) + r2 * (k(-0.5) + r2 * (k(_C[0]) + r2 * (k(_C[1]) + r2 * k(_C[2]))))
+    half = floor_(n * k(0.5))
+    odd = n - k(2.0) * half  # bit 0 of n: sine and cosine swap
+    high = half - k(2.0) * floor_(half * k(0.5))  # bit 1 of n
+    one, two = k(1.0), k(2.0)
+    sin_x = (s + odd * (c - s)) * (one - two * high)  # quadrants 2 and 3: negative
+    cos_x = (c + odd * (s - c)) * (one - two * (odd + high - two * odd * high))  # quadrants 1 and 2: negative
+    return sin_x, cos_x
+
+
+@torch.library.custom_op("torch_mppi::sin_cos_v1", mutates_args=())
+def _sin_cos_op(x: Tensor) -> tuple[Tensor, Tensor]:
+    """The operator behind ``sin_cos(x, fused=True)``; compiled through :func:`register_lowering`, and
+    ``torch.sin``, ``torch.cos`` where it runs as it is. (Rename it when the lowering changes: compiled graphs
+    are cached by what they call.)"""
+    return torch.sin(x), torch.cos(x)
+
+
+@_sin_cos_op.register_fake
+def _(x: Tensor) -> tuple[Tensor, Tensor]:
+    return torch.empty_like(x), torch.empty_like(x)
+
+
+def log_of(x: Any, k: Callable[[float], Any], exponent_mantissa: Callable, where: Callable, to_float: Callable) -> Any:
+    """``log x`` for positive normal float32 ``x`` from arithmetic (a tensor, or a value of TorchInductor's ``ops``).
+
+    ``exponent_mantissa(x)`` splits ``x = m 2^e`` with ``m`` in ``[1, 2)`` (from the bits: ``e`` an int32);
+    ``m > sqrt 2`` is halved (and ``e`` raised by 1), so that ``f = m - 1`` lies in ``[sqrt(1/2) - 1, sqrt 2 - 1]``
+    where ``log(1 + f)`` is a polynomial of degree 11. Largest relative error 8e-8 (one unit in the last place).
+    """
+    e, m = exponent_mantissa(x)
+    big = m > k(1.4142135623730951)
+    m = where(big, m * k(0.5), m)
+    f = m - k(1.0)
+    ef = to_float(e) + where(big, k(1.0), k(0.0))
+    z = f * f
+    p = k(_P[0])
+    for c in _P[1:]:
+        p = p * f + k(c)
+    y = f * z * p + ef * k(_LN2_B) - k(0.5) * z
+    return f + y + ef * k(_LN2_A)
+
+
+def _exponent_mantissa(x: Tensor) -> tuple[Tensor, Tensor]:
+    bits = x.view(torch.int32)
+    return (bits >> 23) - 127, ((bits & 0x7FFFFF) | 0x3F800000).view(torch.float32)
+
+
+@torch.library.custom_op("torch_mppi::log_v1", mutates_args=())
+def _log_op(x: Tensor) -> Tensor:
+    """The operator behind ``log(x, fused=True)``: :func:`log_of` where compiled through
+    :func:`register_lowering`, ``torch.log`` where it runs as it is."""
+    return torch.log(x)
+
+
+@_log_op.register_fake
+def _(x: Tensor) -> Tensor:
+    return torch.empty_like(x)
+
+
+def log(x: Tensor, fused: bool = False) -> Tensor:
+    """``log x`` of a positive float32 tensor by :func:`log_of`: as tensor operations, or with ``fused=True`` as
+    the one operator ``torch_mppi::log_v1`` (for graphs traced to be compiled)."""
+    if fused:
+        return torch.ops.torch_mppi.log_v1(x)
+    return log_of(x, lambda c: c, _exponent_mantissa, torch.where, lambda e: e.to(torch.float32))
+
+
+def sin_cos(x: Tensor, fused: bool = False) -> tuple[Tensor, Tensor]:
+    """``(sin x, cos x)`` of a float32 tensor by :func:`sin_cos_of`: as tensor operations, or with
+    ``fused=True`` as the one operator ``torch_mppi::sin_cos_v1`` (for graphs traced to be compiled)."""
+    if fused:
+        return torch.ops.torch_mppi.sin_cos_v1(x)
+    return sin_cos_of(x, lambda c: c, torch.round, torch.floor)
+
+
+_registered: list[bool] = []
+
+
+def register_lowering() -> bool:
+    """Teach TorchInductor to generate ``torch_mppi::sin_cos_v1`` as :func:`sin_cos_of` and ``torch_mppi::log_v1``
+    as :func:`log_of` (once per process).
+
+    Returns whether it is registered; where TorchInductor's lowering interface is not what this expects, the
+    operators stay calls of ``torch.sin``, ``torch.cos`` and ``torch.log``.
+    """
+    if not _registered:
+        try:
+            from torch._inductor.lowering import make_pointwise
+            from torch._inductor.lowering import register_lowering as register
+            from torch._inductor.virtualized import ops
+
+            def k(value: float):
+                return ops.constant(value, torch.float32)
+
+            def part(i: int):
+                return make_pointwise(lambda v: sin_cos_of(v, k, ops.round, ops.floor)[i])
+
+            sin_part, cos_part = part(0), part(1)
+
+            @register(torch.ops.torch_mppi.sin_cos_v1.default, type_promotion_kind=None)
+            def _lower(x):
+                return sin_part(x), cos_part(x)
+
+            def exponent_mantissa(v):
+                bits = ops.to_dtype_bitcast(v, torch.int32, torch.float32)
+                exponent = ops.sub(ops.bitwise_right_shift(bits, ops.constant(23, torch.int32)),
+                                   ops.constant(127, torch.int32))
+                mantissa = ops.bitwise_or(ops.bitwise_and(bits, ops.constant(0x7FFFFF, torch.int32)),
+                                          ops.constant(0x3F800000, torch.int32))
+                return exponent, ops.to_dtype_bitcast(mantissa, torch.float32, torch.int32)
+
+            log_part = make_pointwise(lambda v: log_of(v, k, exponent_mantissa, ops.where,
+                                                       lambda e: ops.to_dtype(e, torch.float32)))
+
+            @register(torch.ops.torch_mppi.log_v1.default, type_promotion_kind=None)
+            def _lower_log(x):
+                return log_part(x)
+
+            _registered.append(True)
+        except Exception:  # pragma: no cover - another torch: the operator runs as torch.sin and torch.cos
+            _registered.append(False)
+    return _registered[0]
