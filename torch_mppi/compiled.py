@@ -153,7 +153,7 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
     from torch.fx.experimental.proxy_tensor import make_fx
     from torch.fx.experimental.symbolic_shapes import ShapeEnv
 
-    register_lowering()  # torch_mppi::sin_cos_v1 as arithmetic fused into its consumers
+    register_lowering()  # torch_mppi::sin_cos_v1 and log_v1 as arithmetic fused into their consumers
     with as_numbers() if numbers else contextlib.nullcontext():  # scalars become literals of the generated code
         graph = make_fx(fn)(*example_inputs)
     mode = FakeTensorMode(shape_env=ShapeEnv())

@@ -118,15 +118,15 @@ _as_numbers = False
 
 
 def _fast_math(x: Tensor) -> bool:
-    """Whether sines and cosines of ``x`` come from :func:`~torch_mppi.fastmath.sin_cos`'s fused operator: in float32
-    CPU code traced for compiling (there the pair costs about half of the compiler's two calls)."""
+    """Whether the sine, cosine and logarithm of ``x`` are the fused operators of :mod:`torch_mppi.fastmath`: in
+    float32 CPU code traced for compiling (there a sine and cosine together cost about half of the compiler's two
+    calls, a logarithm about two thirds of its call)."""
     return _as_numbers and x.dtype == torch.float32 and x.device.type == "cpu"
 
 
 def fast_log(x: Tensor) -> Tensor:
     """``log x`` (positive ``x``): the fused polynomial of :mod:`torch_mppi.fastmath` where
-    :func:`_fast_math` says so (the compiler's SLEEF logarithm costs about 1.5 times as much), else
-    ``torch.log``."""
+    :func:`_fast_math` says so, else ``torch.log``."""
     return log(x, fused=True) if _fast_math(x) else torch.log(x)
 
 
