@@ -1,6 +1,8 @@
 """The polynomial sine, cosine and logarithm of compiled float32 code, against float64 torch."""
 
 import math
+import subprocess
+import sys
 
 import torch
 
@@ -79,3 +81,18 @@ def test_log_is_accurate_to_float32_eagerly_and_compiled():
     assert torch.equal(torch.ops.torch_mppi.log_v1(x), torch.log(x))  # run as it is: torch.log
     with as_numbers():
         assert torch.equal(fast_log(x.double()), torch.log(x.double()))  # float64: torch.log
+
+
+def test_without_custom_operators_the_fused_forms_are_the_torch_functions():
+    """torch < 2.4 has no ``torch.library.custom_op``: importing still works and ``fused=True`` is torch's."""
+    code = (
+        "import torch\n"
+        "del torch.library.custom_op\n"
+        "from torch_mppi import fastmath\n"
+        "x = torch.linspace(0.1, 3.0, 50)\n"
+        "assert not fastmath.OPERATORS and not fastmath.register_lowering()\n"
+        "s, c = fastmath.sin_cos(x, fused=True)\n"
+        "assert torch.equal(s, torch.sin(x)) and torch.equal(c, torch.cos(x))\n"
+        "assert torch.equal(fastmath.log(x, fused=True), torch.log(x))\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

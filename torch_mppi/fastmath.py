@@ -58,19 +58,6 @@ def sin_cos_of(x: Any, k: Callable[[float], Any], round_: Callable, floor_: Call
     return sin_x, cos_x
 
 
-@torch.library.custom_op("torch_mppi::sin_cos_v1", mutates_args=())
-def _sin_cos_op(x: Tensor) -> tuple[Tensor, Tensor]:
-    """The operator behind ``sin_cos(x, fused=True)``; compiled through :func:`register_lowering`, and
-    ``torch.sin``, ``torch.cos`` where it runs as it is. (Rename it when the lowering changes: compiled graphs
-    are cached by what they call.)"""
-    return torch.sin(x), torch.cos(x)
-
-
-@_sin_cos_op.register_fake
-def _(x: Tensor) -> tuple[Tensor, Tensor]:
-    return torch.empty_like(x), torch.empty_like(x)
-
-
 def log_of(x: Any, k: Callable[[float], Any], exponent_mantissa: Callable, where: Callable, to_float: Callable) -> Any:
     """``log x`` for positive normal float32 ``x`` from arithmetic (a tensor, or a value of TorchInductor's ``ops``).
 
@@ -96,23 +83,43 @@ def _exponent_mantissa(x: Tensor) -> tuple[Tensor, Tensor]:
     return (bits >> 23) - 127, ((bits & 0x7FFFFF) | 0x3F800000).view(torch.float32)
 
 
-@torch.library.custom_op("torch_mppi::log_v1", mutates_args=())
-def _log_op(x: Tensor) -> Tensor:
-    """The operator behind ``log(x, fused=True)``: :func:`log_of` where compiled through
-    :func:`register_lowering`, ``torch.log`` where it runs as it is."""
+def _define_operators() -> bool:
+    """Define ``torch_mppi::sin_cos_v1`` and ``torch_mppi::log_v1`` (``torch.library.custom_op``, torch >= 2.4).
+
+    Each is compiled through :func:`register_lowering`, and runs as ``torch.sin``, ``torch.cos`` and
+    ``torch.log`` where it runs as it is. Rename an operator when its lowering changes: compiled graphs are
+    cached by what they call. Returns whether they are defined (an older torch: the fused forms are then the
+    torch functions themselves).
+    """
+    custom_op = getattr(torch.library, "custom_op", None)
+    if custom_op is None:  # pragma: no cover - torch < 2.4
+        return False
+    try:
+        sin_cos_op = custom_op("torch_mppi::sin_cos_v1", mutates_args=())(_torch_sin_cos)
+        sin_cos_op.register_fake(lambda x: (torch.empty_like(x), torch.empty_like(x)))
+        log_op = custom_op("torch_mppi::log_v1", mutates_args=())(_torch_log)
+        log_op.register_fake(lambda x: torch.empty_like(x))
+    except Exception:  # pragma: no cover - a torch whose library interface differs
+        return False
+    return True
+
+
+def _torch_sin_cos(x: Tensor) -> tuple[Tensor, Tensor]:
+    return torch.sin(x), torch.cos(x)
+
+
+def _torch_log(x: Tensor) -> Tensor:
     return torch.log(x)
 
 
-@_log_op.register_fake
-def _(x: Tensor) -> Tensor:
-    return torch.empty_like(x)
+OPERATORS = _define_operators()  # whether the fused operators exist in this torch
 
 
 def log(x: Tensor, fused: bool = False) -> Tensor:
     """``log x`` of a positive float32 tensor by :func:`log_of`: as tensor operations, or with ``fused=True`` as
     the one operator ``torch_mppi::log_v1`` (for graphs traced to be compiled)."""
     if fused:
-        return torch.ops.torch_mppi.log_v1(x)
+        return torch.ops.torch_mppi.log_v1(x) if OPERATORS else torch.log(x)
     return log_of(x, lambda c: c, _exponent_mantissa, torch.where, lambda e: e.to(torch.float32))
 
 
@@ -120,7 +127,7 @@ def sin_cos(x: Tensor, fused: bool = False) -> tuple[Tensor, Tensor]:
     """``(sin x, cos x)`` of a float32 tensor by :func:`sin_cos_of`: as tensor operations, or with
     ``fused=True`` as the one operator ``torch_mppi::sin_cos_v1`` (for graphs traced to be compiled)."""
     if fused:
-        return torch.ops.torch_mppi.sin_cos_v1(x)
+        return torch.ops.torch_mppi.sin_cos_v1(x) if OPERATORS else (torch.sin(x), torch.cos(x))
     return sin_cos_of(x, lambda c: c, torch.round, torch.floor)
 
 
@@ -134,6 +141,8 @@ def register_lowering() -> bool:
     Returns whether it is registered; where TorchInductor's lowering interface is not what this expects, the
     operators stay calls of ``torch.sin``, ``torch.cos`` and ``torch.log``.
     """
+    if not _registered and not OPERATORS:  # pragma: no cover - torch < 2.4
+        _registered.append(False)
     if not _registered:
         try:
             from torch._inductor.lowering import make_pointwise
