@@ -6,6 +6,7 @@ import pytest
 import torch
 
 import torch_mppi.compiled as compiled
+import torch_mppi.inductor as inductor
 from torch_mppi import MPPI, GaussianNoise, swingup_cost
 from torch_mppi.compiled import chunk_lengths
 from torch_mppi.systems import Acrobot, CartPole
@@ -150,12 +151,12 @@ def test_graphs_are_called_without_the_runtime_wrappers_and_give_the_same_number
     table = torch.arange(6, dtype=F32)
 
     def fn(x):
-        with compiled.untraced():
+        with inductor.untraced():
             constant = table * 2.0  # a constant of the graph, lifted to an input by AOTAutograd
         return (x.sin() + constant, x.sum())
 
     x = torch.linspace(-1.0, 1.0, 6, dtype=F32)
-    graph = compiled.compile_graph(fn, [x], numbers=False)
+    graph = inductor.compile_graph(fn, [x], numbers=False)
     assert hasattr(graph, "wrapped")  # the direct call was taken (torch 2.13)
     for y in (x, x * 3.0):
         direct, wrapped = graph(y), graph.wrapped(y)
@@ -163,7 +164,7 @@ def test_graphs_are_called_without_the_runtime_wrappers_and_give_the_same_number
         for a, b in zip(direct, wrapped):
             torch.testing.assert_close(a, b, rtol=0, atol=0)
         torch.testing.assert_close(direct[0], fn(y)[0], rtol=1e-6, atol=1e-6)
-    monkeypatch.setattr(compiled, "_same_outputs", lambda a, b: False)  # a direct call that would differ
-    kept = compiled.compile_graph(fn, [x], numbers=False)
+    monkeypatch.setattr(inductor, "_same_outputs", lambda a, b: False)  # a direct call that would differ
+    kept = inductor.compile_graph(fn, [x], numbers=False)
     assert not hasattr(kept, "wrapped")
     torch.testing.assert_close(kept(x)[0], graph(x)[0], rtol=0, atol=0)

@@ -6,8 +6,8 @@ import sys
 
 import torch
 
-from torch_mppi.compiled import compile_graph
 from torch_mppi.fastmath import log, register_lowering, sin_cos
+from torch_mppi.inductor import compile_graph
 from torch_mppi.systems.base import Components, as_numbers, fast_log, sin_and_cos
 
 

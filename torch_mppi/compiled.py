@@ -14,7 +14,7 @@ the compiler behind ``torch.compile``) into fused C++ kernels (Triton on a GPU, 
   ``torch.compile``'d function on this CPU), so the graphs are specialised to the controller's settings and
   shapes: they are rebuilt when :meth:`~torch_mppi.controllers.SamplingController.compile_key` or the shapes
   change. Scalar parameters and cost constants are literals of the generated code. AOTAutograd's runtime
-  wrappers are skipped too where that is safe (:func:`direct_call`): a call then costs about 6 us;
+  wrappers are skipped too where that is safe (:func:`torch_mppi.inductor.direct_call`): a call then costs about 6 us;
 - the kernels are built with ``-ffp-contract=fast`` (products and sums as fused multiply-adds) and without
   TorchInductor's vectorised tail kernels (the scalar kernel takes the last ``K % 16`` samples of a row): a
   faster rollout and a shorter cold compile.
@@ -27,8 +27,6 @@ compiler, an unsupported operation), a warning is given once and the command run
 
 from __future__ import annotations
 
-import contextlib
-import functools
 import os
 import time
 import warnings
@@ -39,10 +37,10 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from torch_mppi.fastmath import register_lowering
+from torch_mppi.inductor import compile_graph
 from torch_mppi.integrators import EVALUATIONS
 from torch_mppi.rollout import stack_states
-from torch_mppi.systems.base import Components, as_numbers
+from torch_mppi.systems.base import Components
 
 CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
 _warned = False
@@ -61,174 +59,6 @@ class CommandRun:
     states: Tensor | None
 
 
-INDUCTOR_OPTIONS = {
-    "compile_threads": int(os.environ.get("TORCH_MPPI_COMPILE_THREADS", "1")),  # no worker pool to start
-    "cpp.vec_isa_ok": True,  # trust the CPU's flags: no probe builds and probe processes on every start
-    "max_fusion_size": 4096,  # fuse a whole chunk of steps into one loop (intermediates stay in registers)
-    "cpp.enable_loop_tail_vec": False,  # the last K % 16 samples by the scalar kernel: one code generation less
-    "cpp.enable_floating_point_contract_flag": "fast",  # a * b + c as one FMA: a rollout chunk 0.9x as long
-}
-
-
-@contextlib.contextmanager
-def _plain_vec_isa():
-    """While compiling on an x86 CPU: take the plain AVX-512 / AVX2 code generation from the CPU's flags.
-
-    TorchInductor otherwise builds and loads probe programs for AVX-512 VNNI and AMX (used by int8 and bf16
-    matrix templates only) in every new process: about 4 s cold and 1 s warm on a 2-core machine. This swaps
-    its list of usable instruction sets for the duration of our compiles (the compiled kernels' cache keys
-    depend on it, so it must be the same in every process); any failure leaves it untouched.
-    """
-    try:
-        from torch._inductor import cpu_vec_isa as isa
-    except ImportError:  # pragma: no cover
-        yield
-        return
-    original = getattr(isa, "valid_vec_isa_list", None)
-    plain = (getattr(isa, "VecAVX512", None), getattr(isa, "VecAVX2", None))
-    if original is None or None in plain or not hasattr(isa, "x86_isa_checker"):
-        yield
-        return
-
-    @functools.cache
-    def valid_vec_isa_list():
-        import platform
-
-        if platform.machine() not in ("x86_64", "AMD64"):
-            return original()
-        flags = isa.x86_isa_checker()
-        usable = (v for v in isa.supported_vec_isa_list if type(v) in plain and all(f in flags for f in str(v).split()))
-        return [v for v in usable if v]  # (bool(v) settles AVX-512's bf16 flag the same way in every process)
-
-    isa.valid_vec_isa_list = valid_vec_isa_list
-    try:
-        yield
-    finally:
-        isa.valid_vec_isa_list = original
-
-
-@contextlib.contextmanager
-def _dtype_rules_once():
-    """While compiling: set TorchInductor's table of dtype rules up once, not before every generated operation.
-
-    ``DtypePropagationOpsHandler`` is a singleton whose ``__init__`` rebuilds the table of rules (a few hundred
-    attributes and a check of them) each time the code generator asks for it, which is once per operation of
-    every loop body: a fifth of the compile time of a rollout chunk. The table does not change, so after the
-    first build ``__init__`` is skipped; any failure leaves the class untouched.
-    """
-    try:
-        from torch._inductor.dtype_propagation import DtypePropagationOpsHandler as handler
-    except ImportError:  # pragma: no cover
-        yield
-        return
-    original = handler.__dict__.get("__init__")
-    if original is None or not callable(original):  # pragma: no cover
-        yield
-        return
-    built: list[int] = []
-
-    def init_once(self) -> None:
-        if id(self) not in built:
-            original(self)
-            built.append(id(self))
-
-    handler.__init__ = init_once
-    try:
-        yield
-    finally:
-        handler.__init__ = original
-
-
-def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Tensor], numbers: bool = True
-                  ) -> Callable:
-    """``fn`` (tensors in, a tuple of tensors out) traced at ``example_inputs`` and compiled by TorchInductor.
-
-    ``numbers``: trace under :func:`~torch_mppi.systems.base.as_numbers` (scalar coefficients become literals).
-    The example inputs are handed to the compiler as fake tensors with a shape environment, which lets
-    TorchInductor's on-disk caches (FX graph, AOTAutograd) serve a later process.
-    """
-    import torch._inductor
-    import torch._inductor.config
-    from torch._subclasses.fake_tensor import FakeTensorMode
-    from torch.fx.experimental.proxy_tensor import make_fx
-    from torch.fx.experimental.symbolic_shapes import ShapeEnv
-
-    register_lowering()  # torch_mppi::sin_cos_v1 and log_v1 as arithmetic fused into their consumers
-    with as_numbers() if numbers else contextlib.nullcontext():  # scalars become literals of the generated code
-        graph = make_fx(fn)(*example_inputs)
-    mode = FakeTensorMode(shape_env=ShapeEnv())
-    fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
-    options = {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "cpp.vec_isa_ok" or torch.device(
-        example_inputs[0].device).type == "cpu"}
-    with torch._inductor.config.patch(options), _plain_vec_isa(), _dtype_rules_once():
-        compiled = torch._inductor.compile(graph, fake)
-    return direct_call(compiled, example_inputs)
-
-
-def _same_outputs(a: Any, b: Any) -> bool:
-    """Whether two tuples of tensors are equal: shapes, strides, dtypes, devices and values (NaN equal to NaN)."""
-    if not isinstance(a, (tuple, list)) or not isinstance(b, (tuple, list)) or len(a) != len(b):
-        return False
-    for x, y in zip(a, b):
-        if not (isinstance(x, Tensor) and isinstance(y, Tensor)):
-            return False
-        if (x.shape, x.stride(), x.dtype, x.device) != (y.shape, y.stride(), y.dtype, y.device):
-            return False
-        if not torch.equal(x, y) and not bool(((x == y) | (x.isnan() & y.isnan())).all()):
-            return False
-    return True
-
-
-def direct_call(compiled: Callable, example_inputs: list[Tensor]) -> Callable:
-    """``compiled`` (what ``torch._inductor.compile`` returned) as a function that calls TorchInductor's generated
-    code directly, without AOTAutograd's runtime wrappers (about 4 us a call of 11 on this CPU: a command makes a
-    dozen calls).
-
-    The generated code is found by watching one call of ``compiled`` on ``example_inputs`` (its ``OutputCode``,
-    a private class of TorchInductor) and used only where it returns exactly what the wrapped call returned (the
-    same tensors' shapes, strides and values): where anything differs or is missing (another torch release, a
-    graph whose outputs the wrappers rebuild), ``compiled`` itself is returned.
-    """
-    try:
-        from torch._inductor.output_code import CompiledFxGraph
-    except ImportError:  # pragma: no cover - another torch release
-        return compiled
-    seen: list[tuple[Any, list[Any]]] = []
-    original = CompiledFxGraph.__call__
-
-    def watched(self, inputs):
-        seen.append((self, list(inputs)))
-        return original(self, inputs)
-
-    CompiledFxGraph.__call__ = watched
-    try:
-        expected = compiled(*example_inputs)
-    finally:
-        CompiledFxGraph.__call__ = original
-    if len(seen) != 1 or getattr(seen[0][0], "current_callable", None) is None:
-        return compiled
-    inner, given = seen[0][0].current_callable, seen[0][1]
-    # the graph's constants (lifted by AOTAutograd) come first, then the inputs as they were given
-    lifted = given[: len(given) - len(example_inputs)]
-    if len(given) < len(example_inputs) or any(
-        not isinstance(a, Tensor) or a.data_ptr() != b.data_ptr() or a.shape != b.shape
-        for a, b in zip(given[len(lifted) :], example_inputs)
-    ):
-        return compiled
-    try:
-        found = inner([*lifted, *example_inputs])
-    except Exception:  # noqa: BLE001 - a calling convention we do not know: keep the wrapped call
-        return compiled
-    if not _same_outputs(tuple(found), tuple(expected)):
-        return compiled
-
-    def call(*inputs: Tensor) -> tuple[Tensor, ...]:
-        return inner([*lifted, *inputs])
-
-    call.wrapped = compiled  # type: ignore[attr-defined]
-    return call
-
-
 def warn_once(exc: Exception) -> None:
     """The one warning of a process about compiled code that failed (and runs eagerly instead)."""
     global _warned
@@ -243,7 +73,7 @@ def warn_once(exc: Exception) -> None:
 
 class CompiledFunction:
     """``fn(*tensors) -> tuple of tensors`` compiled at the first call with each input signature (shapes,
-    dtypes), eager where compiling fails; ``numbers`` as in :func:`compile_graph`."""
+    dtypes), eager where compiling fails; ``numbers`` as in :func:`~torch_mppi.inductor.compile_graph`."""
 
     def __init__(self, fn: Callable[..., tuple[Tensor, ...]], numbers: bool = True) -> None:
         self.fn, self.numbers = fn, numbers
@@ -291,16 +121,6 @@ def _same(a: tuple, b: tuple) -> bool:
     if len(a) != len(b):
         return False
     return all(x is y or (type(x) in _PLAIN and type(x) is type(y) and x == y) for x, y in zip(a, b))
-
-
-def untraced() -> contextlib.AbstractContextManager:
-    """A context in which tensor operations are not recorded while a graph is traced (``make_fx``): what is
-    computed there, once, becomes a constant of the graph (a no-op where the tracer's switch is unavailable)."""
-    try:
-        from torch.fx.experimental.proxy_tensor import disable_proxy_modes_tracing
-    except ImportError:  # pragma: no cover
-        return contextlib.nullcontext()
-    return disable_proxy_modes_tracing()
 
 
 def k_inside(knots: Tensor) -> Tensor:

@@ -16,6 +16,7 @@ operators run as ``torch.sin``, ``torch.cos`` and ``torch.log``: slower, the sam
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import Any
@@ -131,9 +132,7 @@ def sin_cos(x: Tensor, fused: bool = False) -> tuple[Tensor, Tensor]:
     return sin_cos_of(x, lambda c: c, torch.round, torch.floor)
 
 
-_registered: list[bool] = []
-
-
+@functools.cache
 def register_lowering() -> bool:
     """Teach TorchInductor to generate ``torch_mppi::sin_cos_v1`` as :func:`sin_cos_of` and ``torch_mppi::log_v1``
     as :func:`log_of` (once per process).
@@ -141,42 +140,40 @@ def register_lowering() -> bool:
     Returns whether it is registered; where TorchInductor's lowering interface is not what this expects, the
     operators stay calls of ``torch.sin``, ``torch.cos`` and ``torch.log``.
     """
-    if not _registered and not OPERATORS:  # pragma: no cover - torch < 2.4
-        _registered.append(False)
-    if not _registered:
-        try:
-            from torch._inductor.lowering import make_pointwise
-            from torch._inductor.lowering import register_lowering as register
-            from torch._inductor.virtualized import ops
+    if not OPERATORS:  # pragma: no cover - torch < 2.4
+        return False
+    try:
+        from torch._inductor.lowering import make_pointwise
+        from torch._inductor.lowering import register_lowering as register
+        from torch._inductor.virtualized import ops
 
-            def k(value: float):
-                return ops.constant(value, torch.float32)
+        def k(value: float):
+            return ops.constant(value, torch.float32)
 
-            def part(i: int):
-                return make_pointwise(lambda v: sin_cos_of(v, k, ops.round, ops.floor)[i])
+        def part(i: int):
+            return make_pointwise(lambda v: sin_cos_of(v, k, ops.round, ops.floor)[i])
 
-            sin_part, cos_part = part(0), part(1)
+        sin_part, cos_part = part(0), part(1)
 
-            @register(torch.ops.torch_mppi.sin_cos_v1.default, type_promotion_kind=None)
-            def _lower(x):
-                return sin_part(x), cos_part(x)
+        @register(torch.ops.torch_mppi.sin_cos_v1.default, type_promotion_kind=None)
+        def _lower(x):
+            return sin_part(x), cos_part(x)
 
-            def exponent_mantissa(v):
-                bits = ops.to_dtype_bitcast(v, torch.int32, torch.float32)
-                exponent = ops.sub(ops.bitwise_right_shift(bits, ops.constant(23, torch.int32)),
-                                   ops.constant(127, torch.int32))
-                mantissa = ops.bitwise_or(ops.bitwise_and(bits, ops.constant(0x7FFFFF, torch.int32)),
-                                          ops.constant(0x3F800000, torch.int32))
-                return exponent, ops.to_dtype_bitcast(mantissa, torch.float32, torch.int32)
+        def exponent_mantissa(v):
+            bits = ops.to_dtype_bitcast(v, torch.int32, torch.float32)
+            exponent = ops.sub(ops.bitwise_right_shift(bits, ops.constant(23, torch.int32)),
+                               ops.constant(127, torch.int32))
+            mantissa = ops.bitwise_or(ops.bitwise_and(bits, ops.constant(0x7FFFFF, torch.int32)),
+                                      ops.constant(0x3F800000, torch.int32))
+            return exponent, ops.to_dtype_bitcast(mantissa, torch.float32, torch.int32)
 
-            log_part = make_pointwise(lambda v: log_of(v, k, exponent_mantissa, ops.where,
-                                                       lambda e: ops.to_dtype(e, torch.float32)))
+        log_part = make_pointwise(lambda v: log_of(v, k, exponent_mantissa, ops.where,
+                                                   lambda e: ops.to_dtype(e, torch.float32)))
 
-            @register(torch.ops.torch_mppi.log_v1.default, type_promotion_kind=None)
-            def _lower_log(x):
-                return log_part(x)
+        @register(torch.ops.torch_mppi.log_v1.default, type_promotion_kind=None)
+        def _lower_log(x):
+            return log_part(x)
 
-            _registered.append(True)
-        except Exception:  # pragma: no cover - another torch: the operator runs as torch.sin and torch.cos
-            _registered.append(False)
-    return _registered[0]
+        return True
+    except Exception:  # pragma: no cover - another torch: the operators run as torch.sin, torch.cos, torch.log
+        return False

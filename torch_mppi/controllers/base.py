@@ -19,9 +19,10 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
-from torch_mppi.compiled import CommandEngine, k_inside, untraced
+from torch_mppi.compiled import CommandEngine, k_inside
 from torch_mppi.controllers.gain import path_integral_gain
 from torch_mppi.costs import Cost
+from torch_mppi.inductor import untraced
 from torch_mppi.integrators import get_integrator, get_step
 from torch_mppi.noise import GaussianNoise
 from torch_mppi.rollout import accumulate, finite_or_inf, rollout, rollout_of

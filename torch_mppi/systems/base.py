@@ -49,18 +49,15 @@ class Components(tuple):
             memo[key] = compute()
         return memo[key]
 
-    def sin(self, i: int) -> Tensor:
+    def sin(self, i: int) -> Tensor:  # the fused pair where compiled in float32 (see sin_and_cos), else torch.sin
         if _fast_math(self[i]):
-            return self._sin_cos(i)[0]
+            return self.cached(("sin_cos", i), lambda: sin_and_cos(self[i]))[0]
         return self.cached(("sin", i), lambda: torch.sin(self[i]))
 
     def cos(self, i: int) -> Tensor:
         if _fast_math(self[i]):
-            return self._sin_cos(i)[1]
+            return self.cached(("sin_cos", i), lambda: sin_and_cos(self[i]))[1]
         return self.cached(("cos", i), lambda: torch.cos(self[i]))
-
-    def _sin_cos(self, i: int) -> tuple[Tensor, Tensor]:
-        return self.cached(("sin_cos", i), lambda: sin_cos(self[i], fused=True))
 
     def sin_cos_sum(self, i: int, j: int) -> tuple[Tensor, Tensor]:
         """``sin(x_i + x_j)`` and ``cos(x_i + x_j)``: in compiled code from the sines and cosines of ``x_i`` and
