@@ -10,6 +10,7 @@ defaults:
   - controller: mppi
   - sim: default
   - optional tuning: ${system}  # per-system values of other groups (noise std, episode length)
+  - optional tuned: ${controller}_${system}  # a controller's tuned settings for the system (tuned/)
   - experiment: null     # a preset from experiment/, e.g. experiment=acrobot_swingup
 
 device: cpu      # cpu | cuda

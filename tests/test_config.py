@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 from torch_mppi.build import ConfigError, build
 from torch_mppi.run import CONF_DIR
 
-GROUPS = ("system", "cost", "noise", "controller", "sim", "tuning", "experiment")
+GROUPS = ("system", "cost", "noise", "controller", "sim", "tuning", "experiment", "tuned")
 TINY = ["controller.num_samples=8", "sim.duration=0.05", "progress=false"]
 
 
@@ -60,7 +60,7 @@ def test_measured_defaults():
     assert acrobot.sim.duration == 10.0 and acrobot.sim.dt == 0.01 and acrobot.sim.control_noise_std == 1.0
     assert acrobot.sim.mismatch.relative == 0.1 and acrobot.sim.mismatch.mode == "fixed"
     c = acrobot.controller
-    assert (c.num_samples, c.horizon, c.dt, c.control_dt, c.lambda_) == (1024, 10, 0.05, 0.01, 0.1)
+    assert (c.num_samples, c.horizon, c.dt, c.lambda_) == (1024, 10, 0.05, 0.1)
     assert (c.interpolation, c.integrator, c.temperature, c.information_cost) == ("hold", "rk4", "relative", False)
     assert cartpole.system.u_max == 50.0 and cartpole.noise.std == 20.0 and cartpole.sim.duration == 5.0
     assert list(cartpole.cost.state) == [1.0, 0.0, 0.0, 0.0]
@@ -91,10 +91,14 @@ RANGE_ERRORS = [
     ("controller.horizon", "controller.horizon=0"),
     ("controller.dt", "controller.dt=0"),
     ("controller.dt", "controller.dt=-0.05"),
-    ("controller.control_dt", "controller.control_dt=0.02"),
-    ("controller.control_dt", "controller.control_dt=1.0"),  # longer than the horizon
+    ("controller.iterations", "controller.iterations=0"),
+    ("controller.ess_target", "controller.ess_target=1.5"),
+    ("controller.num_elites", "controller=cem controller.num_elites=5000"),
+    ("controller.alpha", "controller=cem controller.alpha=0"),
+    ("controller.q", "controller=tsallis_mppi controller.q=0"),
+    ("noise.beta", "noise=colored noise.beta=-1"),
     ("controller.substeps", "controller.substeps=0"),
-    ("controller.interpolation", "controller.interpolation=cubic"),
+    ("controller.interpolation", "controller.interpolation=quintic"),
     ("controller.integrator", "controller.integrator=midpoint"),
     ("controller.temperature", "controller.temperature=hot"),
     ("controller.u_min", "controller.u_min=5 controller.u_max=1"),

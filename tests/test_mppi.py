@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from torch_mppi.controllers import MPPI, free_energy, mppi_weights, path_integral_gain
+from torch_mppi.controllers import MPPI, SystemNoiseMPPI, free_energy, mppi_weights, path_integral_gain
 from torch_mppi.costs import Cost, QuadraticState, swingup_cost
 from torch_mppi.lqr import finite_horizon_lqr
 from torch_mppi.noise import GaussianNoise
@@ -129,14 +129,14 @@ def test_shift_and_knot_interpolation():
     ctrl = MPPI(system, swingup_cost(system), noise, num_samples=4, horizon=6, dt=0.05, u_init=0.5)
     ramp = torch.arange(6, dtype=F64).reshape(6, 1)
     ctrl.reset(plan=ramp)
-    ctrl.shift()
+    ctrl.state = ctrl.shift(ctrl.state)
     torch.testing.assert_close(ctrl.plan[:, 0], torch.tensor([1, 2, 3, 4, 5, 0.5], dtype=F64))
     # a fifth of a knot five times equals one knot on a linear plan (away from the end)
     # (the tail's u_init reaches one knot further back with each fractional shift)
     fine = MPPI(system, swingup_cost(system), noise, num_samples=4, horizon=12, dt=0.05, control_dt=0.01)
     fine.reset(plan=torch.arange(12, dtype=F64).reshape(12, 1))
     for _ in range(5):
-        fine.shift()
+        fine.state = fine.shift(fine.state)
     torch.testing.assert_close(fine.plan[:7, 0], torch.arange(1, 8, dtype=F64))
     # knots to model steps: held, or linearly interpolated, over 2 substeps
     held = MPPI(system, swingup_cost(system), noise, num_samples=4, horizon=3, dt=0.1, substeps=2)
@@ -204,7 +204,7 @@ def make(**overrides):
         ({"u_min": 1.0, "u_max": 1.0}, r"u_min=\[1.0\] and u_max=\[1.0\]"),
         ({"integrator": "verlet"}, r"integrator='verlet'"),
         ({"temperature": "hot"}, r"temperature='hot'"),
-        ({"interpolation": "cubic"}, r"interpolation='cubic'"),
+        ({"interpolation": "quintic"}, r"interpolation='quintic'"),
         ({"control_dt": 1.0}, r"control_dt=1.0 .*horizon \* dt"),
         ({"noise": GaussianNoise(2, std=1.0)}, r"noise has nu=2"),
     ],
@@ -241,7 +241,7 @@ def test_noise_through_B_equals_the_control_channel_update_when_B_is_G_L():
     common = dict(num_samples=400, horizon=8, dt=dt, lambda_=0.5, temperature="absolute", integrator="euler",
                   keep_nominal=False, keep_zero=False, information_cost=False, seed=11)
     standard = MPPI(system, cost, GaussianNoise(2, sigma=L @ L.T / dt, dtype=F64), **common)
-    through_b = MPPI(system, cost, GaussianNoise(2, std=1.0, dtype=F64), noise_channel="system", **common)
+    through_b = SystemNoiseMPPI(system, cost, GaussianNoise(2, std=1.0, dtype=F64), **common)
     x = torch.tensor([1.0, -0.5, 0.3], dtype=F64)
     for _ in range(3):
         u1, _ = standard.command(x)

@@ -22,6 +22,20 @@ def nonnegative(name: str, value: float) -> float:
     return float(value)
 
 
+def open_unit(name: str, value: float) -> float:
+    """Require a number strictly between 0 and 1."""
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or not 0 < value < 1:
+        raise ValueError(f"{name}={value!r} is not accepted: it must be a number in (0, 1)")
+    return float(value)
+
+
+def unit_fraction(name: str, value: float) -> float:
+    """Require a number in (0, 1]."""
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or not 0 < value <= 1:
+        raise ValueError(f"{name}={value!r} is not accepted: it must be a number in (0, 1]")
+    return float(value)
+
+
 def at_least(name: str, value: int, lowest: int) -> int:
     """Require an integer ``value >= lowest``."""
     if isinstance(value, bool) or not isinstance(value, int) or value < lowest:

@@ -19,9 +19,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from torch_mppi import _checks
 from torch_mppi.config import DEVICES, DTYPES, SYSTEMS
-from torch_mppi.controllers import MPPI
+from torch_mppi.controllers import CONTROLLERS, SamplingController
 from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState, reach_cost, swingup_cost
-from torch_mppi.noise import GaussianNoise
+from torch_mppi.noise import ColoredNoise, GaussianNoise
 from torch_mppi.sim import mismatched
 from torch_mppi.systems import ControlAffineSystem, KinematicArm
 
@@ -80,7 +80,7 @@ class Built:
     plant: ControlAffineSystem
     cost: Cost
     noise: GaussianNoise
-    controller: MPPI
+    controller: SamplingController
     x0: torch.Tensor  # (nx,)
     sim: dict[str, Any]  # keyword arguments of torch_mppi.sim.simulate
     name: str  # the system's name
@@ -197,20 +197,30 @@ def build_recording(cfg: DictConfig) -> dict[str, Any] | None:
     return {k: node[k] for k in ("best", "random", "max_points", "trail_steps", "plan", "send_every")}
 
 
+def _covariance(node: DictConfig, model: ControlAffineSystem) -> list[list[float]]:
+    """``noise.sigma`` as rows, checked to be ``nu x nu``."""
+    rows = OmegaConf.to_container(node.sigma)
+    if len(rows) != model.nu or any(len(row) != model.nu for row in rows):
+        raise _error(
+            f"noise.sigma={rows} is not accepted: a {model.nu} x {model.nu} covariance (a row and a column "
+            f"per control {', '.join(model.control_names)}) is accepted"
+        )
+    return rows
+
+
 def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
     """``N(0, std^2 I)`` or ``N(0, sigma)`` over the model's ``nu`` controls."""
     node = cfg.noise
     with keyed("noise", ("name",)):
-        _checks.one_of("name", node.name, ("gaussian",))
+        name = _checks.one_of("name", node.name, ("gaussian", "colored"))
+    if name == "colored":
+        with keyed("noise", node.keys(), {"noise sigma": "sigma", "noise std": "std"}):
+            sigma = None if node.sigma is None else torch.tensor(_covariance(node, model), dtype=model.dtype)
+            return ColoredNoise(model.nu, std=None if sigma is not None else node.std, sigma=sigma, beta=node.beta,
+                                dtype=model.dtype, device=model.device)
     with keyed("noise", node.keys(), {"noise sigma": "sigma", "noise std": "std"}):
         if node.sigma is not None:
-            rows = OmegaConf.to_container(node.sigma)
-            if len(rows) != model.nu or any(len(row) != model.nu for row in rows):
-                raise _error(
-                    f"noise.sigma={rows} is not accepted: a {model.nu} x {model.nu} covariance (a row and a column "
-                    f"per control {', '.join(model.control_names)}) is accepted"
-                )
-            sigma = torch.tensor(rows, dtype=model.dtype)
+            sigma = torch.tensor(_covariance(node, model), dtype=model.dtype)
             return GaussianNoise(model.nu, sigma=sigma, dtype=model.dtype, device=model.device)
         if node.get("factor") is not None:
             rows = OmegaConf.to_container(node.factor)
@@ -267,19 +277,16 @@ def build_sim(cfg: DictConfig, model: ControlAffineSystem) -> tuple[ControlAffin
     return plant, x0, kwargs
 
 
-def build_controller(cfg: DictConfig, model: ControlAffineSystem, cost: Cost, noise: GaussianNoise) -> MPPI:
-    """MPPI from ``controller.*``; its ``control_dt`` must be the loop's period ``sim.dt``."""
+def build_controller(cfg: DictConfig, model: ControlAffineSystem, cost: Cost, noise: GaussianNoise
+                     ) -> SamplingController:
+    """``controller.name`` (a class of :data:`~torch_mppi.controllers.CONTROLLERS`) from ``controller.*``; the
+    plan is shifted by the loop's period ``sim.dt`` after each command."""
     node = cfg.controller
     with keyed("controller", ("name",)):
-        _checks.one_of("name", node.name, ("mppi",))
-    if not math.isclose(node.control_dt, cfg.sim.dt, rel_tol=1e-9):
-        raise _error(
-            f"controller.control_dt={node.control_dt} is not accepted: it must equal sim.dt={cfg.sim.dt} "
-            "(the plan is shifted by control_dt at every step of the loop)"
-        )
+        cls = CONTROLLERS[_checks.one_of("name", node.name, tuple(CONTROLLERS))]
     args = {k: node[k] for k in node.keys() if k != "name"}
     with keyed("controller", node.keys()):
-        return MPPI(model, cost, noise, keep_states=False, **args)
+        return cls(model, cost, noise, keep_states=False, control_dt=cfg.sim.dt, **args)
 
 
 def build(cfg: DictConfig) -> Built:

@@ -27,36 +27,22 @@ compiler, an unsupported operation), a warning is given once and the command run
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import torch
 from torch import Tensor
 
+from torch_mppi.controllers.base import use_compiled_engine
 from torch_mppi.inductor import compile_graph
 from torch_mppi.integrators import EVALUATIONS
-from torch_mppi.rollout import stack_states
-from torch_mppi.systems.base import Components
 
 CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
 _warned = False
-
-
-@dataclass
-class CommandRun:
-    """What one command computed: see :meth:`~torch_mppi.controllers.SamplingController.finish`."""
-
-    cost: Tensor
-    plan: Tensor
-    u: Tensor
-    info: dict[str, Tensor]
-    knots: Tensor
-    clamped: Tensor
-    states: Tensor | None
 
 
 def warn_once(exc: Exception) -> None:
@@ -123,112 +109,80 @@ def _same(a: tuple, b: tuple) -> bool:
     return all(x is y or (type(x) in _PLAIN and type(x) is type(y) and x == y) for x, y in zip(a, b))
 
 
-def k_inside(knots: Tensor) -> Tensor:
-    """``(..., K, N, nu)`` -> ``(N, nu, ..., K)`` (a view)."""
-    return knots.movedim((-2, -1), (0, 1))
+def _positional(fn: Callable, count: int) -> Callable:
+    """``fn`` as a function of exactly ``count`` positional tensors (the tracer needs a fixed signature)."""
+    names = [f"t{i}" for i in range(count)]
+    namespace: dict[str, Any] = {"fn": fn}
+    exec(f"def traced({', '.join(names)}):\n    return fn({', '.join(names)})", namespace)  # noqa: S102
+    return namespace["traced"]
 
 
-def k_outside(knots_t: Tensor) -> Tensor:
-    """``(N, nu, ..., K)`` -> ``(..., K, N, nu)`` (a view)."""
-    return knots_t.movedim((0, 1), (-2, -1))
+class CompiledEngine:
+    """Runs a controller's command compiled (and eagerly where compiling fails): the controller's own stages
+    (:meth:`~torch_mppi.controllers.SamplingController.sample_stage`, ``rollout_stage`` in chunks of steps,
+    ``finish_stage``) traced and compiled once per setting and shape. The state's tensors are inputs and
+    outputs of the graphs: nothing the controller adapts is frozen into one."""
 
-
-class CommandEngine:
-    """Runs a controller's command, compiled when asked (and possible), else eagerly."""
-
-    def __init__(self, controller: Any, compile: bool = False, chunk: int | None = None) -> None:
+    def __init__(self, controller: Any, chunk: int | None = None) -> None:
         self.controller = controller
-        self.requested = compile and os.environ.get("TORCH_MPPI_COMPILE", "1") != "0"
+        self.requested = os.environ.get("TORCH_MPPI_COMPILE", "1") != "0"
         self.chunk = chunk
         self.compile_seconds = 0.0
         self.failed = False
         self._key: tuple | None = None
         self._graphs: dict[Any, Callable] = {}
-        self._info_names: list[str] = []
 
     @property
     def active(self) -> bool:
         return self.requested and not self.failed
 
-    def run(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
+    def run(self, x: Tensor, state: Any, draws: list[Tensor]) -> Any:
+        c = self.controller
         if self.active:
             try:
-                return self._run_compiled(x, plan, drawn)
+                return self._run_compiled(x, state, draws)
             except Exception as exc:  # noqa: BLE001 - any failure to compile or run compiled code
-                self._fall_back(exc)
-        return self._run_eager(x, plan, drawn)
+                self.failed = True
+                warn_once(exc)
+        return c.run_stages(x, state, draws, c.sample_stage, c.rollout_stage, c.finish_stage)
 
-    def _fall_back(self, exc: Exception) -> None:
-        self.failed = True
-        warn_once(exc)
-
-    # -- eager ------------------------------------------------------------------------------------
-    def _run_eager(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
-        c = self.controller
-        knots_t, clamped, controls = c.sample(plan, drawn)
-        knots = k_outside(knots_t)
-        x0 = c.start(x)
-        states = [x0] if c.keep_states else None
-        end, total = c.advance(x0, x.new_zeros(x0[0].shape), controls, states)
-        cost, next_plan, u, info = c.finish(end, total, plan, knots, clamped)
-        kept = None if states is None else stack_states(states)
-        return CommandRun(cost, next_plan, u, info, knots, clamped, kept)
-
-    # -- compiled ---------------------------------------------------------------------------------
     def _call(self, name: Any, fn: Callable, inputs: list[Tensor]) -> tuple[Tensor, ...]:
-        """Run the graph ``name`` (compiling ``fn`` first if needed) on ``inputs``, which must be contiguous (the
-        graphs are specialised to contiguous inputs; the command's own tensors are, and ``x`` and ``plan`` are made
-        so before the first stage)."""
+        """Run the graph ``name`` (compiling ``fn`` first if needed) on ``inputs``, made contiguous (the graphs
+        are specialised to contiguous inputs)."""
+        inputs = [t if t.is_contiguous() else t.contiguous() for t in inputs]
         graph = self._graphs.get(name)
         if graph is None:
             start = time.perf_counter()
-            graph = compile_graph(fn, inputs)
+            graph = compile_graph(_positional(fn, len(inputs)), inputs)
             self.compile_seconds += time.perf_counter() - start
             self._graphs[name] = graph
         return graph(*inputs)
 
-    def _run_compiled(self, x: Tensor, plan: Tensor, drawn: Tensor) -> CommandRun:
+    def _run_compiled(self, x: Tensor, state: Any, draws: list[Tensor]) -> Any:
         c = self.controller
-        key = (x.shape, x.dtype, x.device, drawn.shape, drawn.dtype, *c.compile_key())
+        fields_ = [getattr(state, f.name) for f in dataclasses.fields(state)]
+        key = (x.shape, x.dtype, x.device, draws[0].shape, draws[0].dtype,
+               *(v for t in fields_ for v in (t.shape, t.dtype)), *c.compile_key())
         if self._key is None or not _same(key, self._key):
             self._key, self._graphs = key, {}
-        nx = c.model.nx
-        same_layout = c.substeps == 1 and c.interpolation == "hold"  # the controls are the knots
 
         # (the traced functions carry no annotations: a string annotation in a graph defeats the caches)
-        # The rollout's state travels between graphs as one tensor (nx + 1, ..., K): the components and the
-        # running total (fewer inputs and outputs make a call cheaper).
-        def sample(x, plan, drawn):
-            knots_t, clamped, controls = c.sample(plan, drawn)
-            x0 = c.start(x)
-            state = torch.stack([*x0, x.new_zeros(x0[0].shape)])
-            return (state, knots_t, clamped) + (() if same_layout else (controls,))
+        def sample(*inputs):
+            return self._call("sample", c.sample_stage, list(inputs))
 
-        def advance(state, controls):
-            states: list[Components] | None = [] if c.keep_states else None
-            end, total = c.advance(Components(state[:nx].unbind(0)), state[nx], controls, states)
-            return (torch.stack([*end, total]),) + (() if states is None else (stack_states(states),))
+        def rollout(rollout_state, controls):
+            lengths = chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk)
+            kept: list[Tensor] | None = [] if c.keep_states else None
+            for length, piece in zip(lengths, controls.split(lengths)):  # pieces of a contiguous (T, ...)
+                rollout_state, *states = self._call(("rollout", length), c.rollout_stage, [rollout_state, piece])
+                if kept is not None:
+                    kept.append(states[0])
+            return (rollout_state,) if kept is None else (rollout_state, torch.cat(kept, dim=-2))
 
-        def finish(state, plan, knots_t, clamped):
-            x = Components(state[:nx].unbind(0))
-            cost, next_plan, u, info = c.finish(x, state[nx], plan, k_outside(knots_t), clamped)
-            self._info_names = list(info)
-            kept = [getattr(c, name) for name in c.kept_by_update]  # set by the update just traced
-            return (cost, next_plan.contiguous(), u.contiguous(), *info.values(), *(t.contiguous() for t in kept))
+        def finish(*inputs):
+            return self._call("finish", c.finish_stage, list(inputs))
 
-        x, plan = x.contiguous(), plan.contiguous()
-        state, knots_t, clamped, *extra = self._call("sample", sample, [x, plan, drawn])
-        controls = knots_t if same_layout else extra[0]
-        states = [stack_states([Components(state[:nx].unbind(0))])] if c.keep_states else None
-        lengths = chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk)
-        for length, piece in zip(lengths, controls.split(lengths)):  # pieces of a contiguous (T, ...): contiguous
-            state, *kept = self._call(("advance", length), advance, [state, piece])
-            if states is not None:
-                states.append(kept[0])
-        out = self._call("finish", finish, [state, plan, knots_t, clamped])
-        n = 3 + len(self._info_names)
-        info = dict(zip(self._info_names, out[3:n]))
-        for name, value in zip(c.kept_by_update, out[n:]):
-            setattr(c, name, value)  # what the traced update set holds the values of the trace, not of this command
-        kept = None if states is None else torch.cat(states, dim=-2)
-        return CommandRun(out[0], out[1], out[2], info, k_outside(knots_t), clamped, kept)
+        return c.run_stages(x, state, draws, sample, rollout, finish)
+
+
+use_compiled_engine(CompiledEngine)

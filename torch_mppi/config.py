@@ -14,6 +14,8 @@ import torch
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
+from torch_mppi.controllers import CONTROLLERS, SamplingController
+from torch_mppi.controllers.base import settings_of
 from torch_mppi.systems import (
     Acrobot,
     Arm7,
@@ -126,30 +128,43 @@ class GaussianNoiseConfig:
     factor: list[list[float]] | None = None  # Sigma = L L^T from L (nu x m), may be singular; replaces std
 
 
-@dataclass
-class MPPIConfig:
-    """The arguments of :class:`torch_mppi.controllers.MPPI` (see its docstring)."""
+#: controller arguments the app sets itself: the model, cost and noise it builds, the recording's switch, and
+#: the loop's period (``control_dt`` is ``sim.dt``)
+APP_SET = ("model", "cost", "noise", "keep_states", "control_dt")
 
-    name: str = "mppi"
-    num_samples: int = 1024
-    horizon: int = 10
-    dt: float = 0.05  # knot spacing (s)
-    control_dt: float = "${sim.dt}"  # type: ignore[assignment]  # must equal sim.dt
-    substeps: int = 1
-    interpolation: str = "hold"
-    integrator: str = "rk4"
-    lambda_: float = 0.1
-    temperature: str = "relative"
-    information_cost: bool = False
-    keep_nominal: bool = True
-    keep_zero: bool = True
-    noise_channel: str = "control"  # control | system (noise through the model's B(x), eq. 2.16-2.17)
-    u_min: float | None = None  # None: the system's bounds
-    u_max: float | None = None
-    u_init: float = 0.0
-    seed: int = "${sim.seed}"  # type: ignore[assignment]
-    compile: bool = False  # the command compiled by TorchInductor (torch_mppi.compiled): cold first run ~15-25 s
-    compile_chunk: int | None = None  # model steps per compiled piece of the rollout (None: from the integrator)
+
+def _config_type(annotation: str) -> Any:
+    """A controller argument's annotation as a type OmegaConf accepts (a tensor argument becomes a float)."""
+    parts = [p.strip() for p in annotation.split("|") if p.strip() not in ("Tensor", "torch.Tensor")]
+    namespace = {"float": float, "int": int, "str": str, "bool": bool, "None": None}
+    types = [namespace[p] for p in parts]
+    return types[0] if len(types) == 1 else (types[0] | None if None in types else float)
+
+
+def controller_schema(name: str, cls: type[SamplingController]) -> type:
+    """The schema of ``controller=NAME``, from the controller's own signature: every argument with its default
+    (``seed`` follows ``sim.seed``), so that the class is the one source of its defaults."""
+    fields = [("name", str, field(default=name))]
+    for arg, p in settings_of(cls).items():
+        if arg in APP_SET:
+            continue
+        default = "${sim.seed}" if arg == "seed" else p.default
+        fields.append((arg, _config_type(p.annotation), field(default=default)))
+    return make_dataclass(f"{cls.__name__}Config", fields)
+
+
+CONTROLLER_SCHEMAS = {name: controller_schema(name, cls) for name, cls in CONTROLLERS.items()}
+
+
+@dataclass
+class ColoredNoiseConfig:
+    """:class:`torch_mppi.noise.ColoredNoise`: power spectrum ``1 / f^beta`` along the horizon (0 white, 1 pink,
+    2 red), marginal ``N(0, std^2 I)`` or ``N(0, sigma)``."""
+
+    name: str = "colored"
+    std: float | None = 3.0
+    sigma: list[list[float]] | None = None
+    beta: float = 1.0
 
 
 @dataclass
@@ -203,7 +218,9 @@ def register() -> None:
     cs.store(group="schema/cost", name="quadratic", node=QuadraticCostConfig)
     cs.store(group="schema/cost", name="reach", node=ReachCostConfig)
     cs.store(group="schema/noise", name="gaussian", node=GaussianNoiseConfig)
-    cs.store(group="schema/controller", name="mppi", node=MPPIConfig)
+    cs.store(group="schema/noise", name="colored", node=ColoredNoiseConfig)
+    for name, schema in CONTROLLER_SCHEMAS.items():
+        cs.store(group="schema/controller", name=name, node=schema)
     cs.store(group="schema/sim", name="sim", node=SimConfig)
 
 

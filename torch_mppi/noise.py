@@ -128,14 +128,25 @@ class GaussianNoise:
             return torch.randint(-(2**31), 2**31 - 1, (), generator=generator, dtype=torch.int32, device=device)
         return torch.randn(*shape, self.rank, generator=generator, dtype=self.sigma.dtype, device=self.sigma.device)
 
-    def transform(self, shape: tuple[int, ...], drawn: Tensor) -> Tensor:
-        """Perturbations ``(*shape, nu)`` from what :meth:`draw` returned."""
+    def standard(self, shape: tuple[int, ...], drawn: Tensor) -> Tensor:
+        """The standard normals ``z (*shape, m)`` behind the perturbations, from what :meth:`draw` returned."""
         if self.rng == "counter":
             count = math.prod(shape) * self.rank
-            z = counter_normal(count, drawn, self.sigma.dtype).reshape(*shape, self.rank)
-        else:
-            z = drawn
+            return counter_normal(count, drawn, self.sigma.dtype).reshape(*shape, self.rank)
+        return drawn
+
+    def scale(self, z: Tensor) -> Tensor:
+        """``L z``: perturbations with covariance Sigma from standard normals ``(..., m)``."""
         return z * self._std if self._std is not None else z @ self.chol.T
+
+    @property
+    def std(self) -> Tensor:
+        """The marginal standard deviations ``sqrt(diag Sigma)``, ``(nu,)``."""
+        return torch.diagonal(self.sigma).sqrt()
+
+    def transform(self, shape: tuple[int, ...], drawn: Tensor) -> Tensor:
+        """Perturbations ``(*shape, nu)`` from what :meth:`draw` returned."""
+        return self.scale(self.standard(shape, drawn))
 
     def sample(self, shape: tuple[int, ...], generator: torch.Generator | None = None) -> Tensor:
         """One tensor of perturbations of shape ``(*shape, nu)``, e.g. ``(K, T, nu)``."""
@@ -147,6 +158,68 @@ class GaussianNoise:
             return GaussianNoise(self.nu, factor=factor, dtype=dtype, device=device, rng=self.rng)
         return GaussianNoise(self.nu, sigma=self.sigma.to(device=device, dtype=dtype), dtype=dtype, device=device,
                              rng=self.rng)
+
+
+def power_law_filter(length: int, beta: float, dtype: torch.dtype = torch.float64) -> Tensor:
+    """``C (length, 2 length)``: white noise ``z`` of length ``2 length`` to noise with the power spectrum
+    ``1 / f^beta``, cropped to its first ``length`` values, each of variance 1.
+
+    The filter is the FFT's: ``irfft(rfft(z) * f^(-beta / 2))`` (the zero frequency given the lowest one's
+    amplitude), written as its matrix (found by filtering the identity with the FFT), so that applying it is one
+    matrix product inside a compiled command. Filtering twice the length and cropping keeps the periodic
+    wrap-around of the FFT out of the horizon. Rows are scaled to unit norm: unit marginal variance.
+    """
+    n = 2 * length
+    f = torch.fft.rfftfreq(n, dtype=torch.float64)
+    f[0] = f[1]
+    amplitude = f ** (-beta / 2.0)
+    impulse = torch.eye(n, dtype=torch.float64)
+    filtered = torch.fft.irfft(torch.fft.rfft(impulse, dim=0) * amplitude.unsqueeze(-1), n=n, dim=0)  # (n, n)
+    C = filtered[:length]
+    return (C / C.norm(dim=-1, keepdim=True)).to(dtype)
+
+
+class ColoredNoise(GaussianNoise):
+    """Gaussian perturbations coloured along the horizon: power spectrum ``1 / f^beta`` (Eberhard et al. 2023,
+    "Pink noise is all you need"; beta = 0 white, 1 pink, 2 red), marginal covariance Sigma (``std`` or ``sigma``).
+
+    The first dimension of a perturbation's shape is the horizon: ``transform((N, ..., K), drawn)`` filters the
+    white normals of a horizon of ``2 N`` with :func:`power_law_filter` and keeps the first ``N``; controls stay
+    independent of each other. The normals come from the same generator as :class:`GaussianNoise` (eager =
+    compiled).
+    """
+
+    def __init__(self, nu: int, std: float | Tensor | None = None, beta: float = 1.0, sigma: Tensor | None = None,
+                 dtype: torch.dtype | None = None, device: torch.device | str | None = None, rng: str = "counter"
+                 ) -> None:
+        if not isinstance(beta, (int, float)) or not math.isfinite(beta) or beta < 0:
+            raise ValueError(f"beta={beta!r} is not accepted: it must be a finite number >= 0 (0 white, 1 pink, 2 red)")
+        super().__init__(nu, std=std, sigma=sigma, dtype=dtype, device=device, rng=rng)
+        self.beta = float(beta)
+        self._filters: dict[int, Tensor] = {}
+
+    def filter(self, length: int) -> Tensor:
+        """:func:`power_law_filter` for ``length`` knots, built once (eagerly) per length."""
+        found = self._filters.get(length)
+        if found is None:
+            with untraced():  # a constant of a traced graph
+                found = power_law_filter(length, self.beta).to(dtype=self.sigma.dtype, device=self.sigma.device)
+            self._filters[length] = found
+        return found
+
+    def draw(self, shape: tuple[int, ...], generator: torch.Generator | None = None) -> Tensor:
+        return super().draw((2 * shape[0], *shape[1:]), generator)
+
+    def standard(self, shape: tuple[int, ...], drawn: Tensor) -> Tensor:
+        white = super().standard((2 * shape[0], *shape[1:]), drawn)  # (2N, ..., m)
+        return torch.einsum("nm,m...->n...", self.filter(shape[0]), white)
+
+    def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> ColoredNoise:
+        return ColoredNoise(self.nu, beta=self.beta, sigma=self.sigma.to(device=device, dtype=dtype), dtype=dtype,
+                            device=device, rng=self.rng)
+
+    def __repr__(self) -> str:
+        return f"ColoredNoise(nu={self.nu}, beta={self.beta:g})"
 
 
 class WienerProcess:

@@ -221,7 +221,8 @@ class Recorder:
             "plan": plan[times.to(plan.device)].detach().cpu(),
             "x_next": _first(x_next, 1).detach().cpu(),
             "u": _first(u, 1).detach().cpu(),
-            "sampler": [getattr(diagnostics, name) for name in _SAMPLER_SERIES],
+            "sampler": [diagnostics.as_dict().get(name, math.nan) for name in _SAMPLER_SERIES],  # NaN: not this
+            # variant's (a CEM has no free energy)
             "compute_ms": 1e3 * float(diagnostics.wall_time),
         })
         self._cost = controller.cost

@@ -1,4 +1,5 @@
-# MPPI (torch_mppi.controllers.MPPI). The plan is `horizon` knots `dt` apart, replanned every control_dt.
+# MPPI (torch_mppi.controllers.MPPI). Every key and its default comes from the class's signature; the plan is
+# `horizon` knots `dt` apart, shifted by sim.dt after each command.
 defaults:
   - /schema/controller/mppi@_here_
   - _self_

@@ -1,63 +1,106 @@
-"""The shared machinery of sampling controllers: the plan as knots, sampling, clamping, the rollout, the shift.
+"""The shared machinery of sampling controllers: explicit optimiser state, the plan as knots, the rollout.
 
-A variant implements two methods (after hydrax's design): :meth:`SamplingController.perturb`, which draws
-the perturbations of the plan's knots, and :meth:`SamplingController.update`, which turns the rolled-out
-costs into a new plan. Everything else (receding horizon, bounds, diagnostics) lives here once.
+A variant is a small class (after hydrax's design) with its state explicit:
 
-One command runs in three stages of plain tensor code: :meth:`~SamplingController.sample` (noise, clamping,
-the controls laid out ``(T, nu, ..., K)``), :meth:`~SamplingController.advance` (the rollout, on components
-whose inner dimension is the sample) and :meth:`~SamplingController.finish` (terminal cost, update, shift).
-With ``compile=True`` :mod:`torch_mppi.compiled` compiles each stage, the rollout in chunks of steps.
+- ``State``: a dataclass of tensors, each with the batch shape in front; ``plan (..., N, nu)`` (the knots) is
+  always there, beside whatever the variant adapts (a CEM's ``std``, a smooth MPPI's last control);
+- :meth:`SamplingController.init_state` ``(batch_shape) -> State``;
+- :meth:`SamplingController.perturb` ``(state, drawn, scale) -> knots (..., K, N, nu)``, the sampled knots
+  before clamping, from what :meth:`SamplingController.draw` took from the generator;
+- :meth:`SamplingController.update` ``(state, samples) -> (state, extras)``: the new state and this
+  variant's diagnostics; ``extras["weights"] (..., K)`` says how much each sample counted.
+
+The base owns the rest once: receding horizon and shift, bounds and clamping, interpolation, the rollout,
+``iterations`` optimisation rounds per command, the keeping of the previous state where every sample is
+non-finite, and the common diagnostics. One command runs as stages of plain tensor code on flat tuples of
+tensors (the state's fields among them): ``sample_stage`` -> ``rollout_stage`` -> ``finish_stage``. An
+engine runs them: :class:`EagerEngine` here, or the compiled engine of :mod:`torch_mppi.compiled`, which
+wraps a controller from outside (the state's tensors are inputs and outputs of its graphs, so nothing a
+variant adapts is frozen into a graph).
 """
 
 from __future__ import annotations
 
+import inspect
 import time
-from dataclasses import dataclass, fields
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, fields, replace
+from typing import Any, ClassVar
 
 import torch
 from torch import Tensor
 
 from torch_mppi import _checks
-from torch_mppi.compiled import CommandEngine, k_inside
-from torch_mppi.controllers.gain import path_integral_gain
 from torch_mppi.costs import Cost
-from torch_mppi.inductor import untraced
 from torch_mppi.integrators import get_integrator, get_step
 from torch_mppi.noise import GaussianNoise
-from torch_mppi.rollout import accumulate, finite_or_inf, rollout, rollout_of
+from torch_mppi.rollout import accumulate, finite_or_inf, rollout_of, stack_states
 from torch_mppi.systems.base import Components, ControlAffineSystem
+
+CONTROLLERS: dict[str, type[SamplingController]] = {}  # controller=NAME of the app -> class (filled on import)
+COMMON_DIAGNOSTICS = ("min_cost", "mean_cost", "clamped", "ess", "nonfinite", "kept_plan")
+
+
+@dataclass
+class PlanState:
+    """The state of a controller that adapts nothing but its plan: ``plan (..., N, nu)``."""
+
+    plan: Tensor
+
+
+def state_tensors(state: Any) -> tuple[Tensor, ...]:
+    """The fields of a state dataclass, in order (a shallow tuple: no copies)."""
+    return tuple(getattr(state, f.name) for f in fields(state))
+
+
+def keep_where(keep: Tensor, old: Any, new: Any) -> Any:
+    """``new`` with every field replaced by ``old``'s where ``keep (...)`` (the batch shape) is true."""
+    def pick(a: Tensor, b: Tensor) -> Tensor:
+        return torch.where(keep.reshape(keep.shape + (1,) * (a.ndim - keep.ndim)), a, b)
+
+    return type(new)(*(pick(a, b) for a, b in zip(state_tensors(old), state_tensors(new))))
 
 
 @dataclass
 class Diagnostics:
-    """What one command did; every entry has the batch shape of the state (``()`` for one episode).
+    """What one command did; every tensor has the batch shape of the state (``()`` for one episode).
 
-    ``ess``: effective sample size ``1 / sum w_k^2``; ``free_energy``: ``-lambda log mean_k exp(-S_k/lambda)``;
-    ``min_cost``, ``mean_cost``: over the finite samples; ``clamped``: share of sampled knot values that hit a
-    bound; ``temperature``: the lambda used; ``nonfinite``: samples with a non-finite rollout; ``kept_plan``:
-    1 where every sample was non-finite and the previous plan was kept; ``wall_time``: seconds (a float).
+    Common to every variant: ``min_cost``, ``mean_cost`` (over the finite samples); ``clamped``: share of
+    sampled knot values that hit a bound; ``ess``: effective sample size ``1 / sum_k w_k^2`` of the update's
+    weights; ``nonfinite``: samples with a non-finite rollout; ``kept_plan``: 1 where every sample was
+    non-finite and the previous state was kept; ``wall_time``: seconds (a float). ``extras``: what only this
+    variant has (MPPI: ``free_energy``, ``temperature``; CEM: ``elite_threshold``, ``std``), also readable
+    as attributes (``info.temperature``). With ``iterations > 1`` they describe the last iteration, except
+    ``kept_plan``, which counts the iterations that kept the state.
     """
 
-    ess: Tensor
-    free_energy: Tensor
     min_cost: Tensor
     mean_cost: Tensor
     clamped: Tensor
-    temperature: Tensor
+    ess: Tensor
     nonfinite: Tensor
     kept_plan: Tensor
+    extras: dict[str, Tensor]
     wall_time: float = 0.0
 
+    def __getattr__(self, name: str) -> Tensor:
+        extras = self.__dict__.get("extras")
+        if extras is not None and name in extras:
+            return extras[name]
+        raise AttributeError(f"Diagnostics has no entry {name!r}")
+
     def as_dict(self) -> dict[str, Tensor | float]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        common = {name: getattr(self, name) for name in COMMON_DIAGNOSTICS}
+        return {**common, **self.extras, "wall_time": self.wall_time}
 
 
 class Samples:
     """One command's samples: ``knots (..., K, N, nu)`` (clamped), ``eps`` = knots - plan, and the rollout.
 
-    ``cost (..., K)``: the state part of S; ``states (..., K, T + 1, nx)`` when kept; ``clamped (...)``: share of
-    sampled knot values that hit a bound. ``eps`` is computed from ``knots`` and ``plan`` when first asked for.
+    ``cost (..., K)``: the state part of S (``+inf`` where non-finite); ``states (..., K, T + 1, nx)`` when
+    kept; ``clamped (...)``: share of sampled knot values that hit a bound. ``eps`` is computed from ``knots``
+    and ``plan`` when first asked for.
     """
 
     def __init__(
@@ -81,29 +124,121 @@ class Samples:
         return self._eps
 
 
+@dataclass
+class CommandRun:
+    """What one command computed (every iteration's rounds done)."""
+
+    u: Tensor  # (..., nu) the control to apply
+    state: Any  # the next command's state (shifted)
+    updated_plan: Tensor  # (..., N, nu) the last update's plan, before the shift
+    cost: Tensor  # (..., K)
+    weights: Tensor  # (..., K)
+    knots: Tensor  # (..., K, N, nu) the last round's samples
+    plan: Tensor  # (..., N, nu) the plan they were drawn around
+    clamped: Tensor
+    states: Tensor | None
+    diagnostics: dict[str, Tensor]
+
+
+def k_inside(knots: Tensor) -> Tensor:
+    """``(..., K, N, nu)`` -> ``(N, nu, ..., K)`` (a view)."""
+    return knots.movedim((-2, -1), (0, 1))
+
+
+def k_outside(knots_t: Tensor) -> Tensor:
+    """``(N, nu, ..., K)`` -> ``(..., K, N, nu)`` (a view)."""
+    return knots_t.movedim((0, 1), (-2, -1))
+
+
+def resampling_matrix(positions: Tensor, n: int) -> Tensor:
+    """``M (len(positions), n)``: linear interpolation of ``n`` values at the (clamped) ``positions``."""
+    lo = positions.floor().long().clamp(0, n - 1)
+    frac = (positions - lo).clamp(0.0, 1.0)
+    hi = (lo + 1).clamp(max=n - 1)
+    M = torch.zeros(len(positions), n, dtype=torch.float64)
+    rows = torch.arange(len(positions))
+    M[rows, lo] += 1.0 - frac
+    M[rows, hi] += frac
+    return M
+
+
+def cubic_matrix(times: Tensor, n: int) -> Tensor:
+    """``W (len(times), n)``: the C1 cubic (Catmull-Rom Hermite) through ``n`` knots at ``0 .. n-1``, at ``times``.
+
+    Between knots ``i`` and ``i + 1`` the curve is the cubic Hermite segment with tangents
+    ``m_i = (p_{i+1} - p_{i-1}) / 2`` (one-sided at the ends, ``p_1 - p_0`` and ``p_{n-1} - p_{n-2}``): it passes
+    through every knot and its derivative is continuous. Times past the last knot hold its value.
+    """
+    W = torch.zeros(len(times), n, dtype=torch.float64)
+    if n == 1:
+        return W + 1.0
+    tangent = torch.zeros(n, n, dtype=torch.float64)  # m = tangent @ p
+    for i in range(n):
+        a, b = max(i - 1, 0), min(i + 1, n - 1)
+        tangent[i, b] += 1.0 / (b - a)
+        tangent[i, a] -= 1.0 / (b - a)
+    for row, t in enumerate(times.tolist()):
+        if t >= n - 1:
+            W[row, n - 1] = 1.0
+            continue
+        i = int(t)
+        s = t - i
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        W[row, i] += h00
+        W[row, i + 1] += h01
+        W[row] += h10 * tangent[i] + h11 * tangent[i + 1]
+    return W
+
+
+class EagerEngine:
+    """Runs a controller's stages as they are (the reference every compiled command is tested against)."""
+
+    active = False
+    compile_seconds = 0.0
+
+    def __init__(self, controller: SamplingController) -> None:
+        self.controller = controller
+
+    def run(self, x: Tensor, state: Any, draws: list[Tensor]) -> CommandRun:
+        c = self.controller
+        return c.run_stages(x, state, draws, c.sample_stage, c.rollout_stage, c.finish_stage)
+
+
+_compiled_engine: Callable[[SamplingController, int | None], Any] | None = None
+
+
+def use_compiled_engine(factory: Callable[[SamplingController, int | None], Any]) -> None:
+    """Called by :mod:`torch_mppi.compiled` when imported: the engine that ``compile=True`` builds. (The
+    controllers never import the compiler; the compiler wraps them.)"""
+    global _compiled_engine
+    _compiled_engine = factory
+
+
 class SamplingController:
     """Receding-horizon sampling control over a plan of ``horizon`` knots spaced ``dt`` apart.
 
     Args:
         model: the controller's model of the system.
         cost: running and terminal cost.
-        noise: the distribution of the knot perturbations, ``N(0, Sigma)``.
+        noise: the distribution of the knot perturbations (:class:`~torch_mppi.noise.GaussianNoise` or
+            :class:`~torch_mppi.noise.ColoredNoise`).
         num_samples: K, rollouts per command.
         horizon: N, knots in the plan (the horizon spans ``horizon * dt`` seconds).
         dt: planning step, the time between knots (s).
         control_dt: the time between commands (s); the plan is shifted by this much after each command.
             Defaults to ``dt``; may be shorter (knots coarser than the control period).
         substeps: model integration steps per knot.
-        interpolation: ``"hold"`` (knots held) or ``"linear"`` (interpolated between knots).
+        interpolation: ``"hold"`` (knots held), ``"linear"`` or ``"cubic"`` (a C1 cubic through the knots)
+            over the ``substeps`` model steps of each knot.
         integrator: ``"euler"`` (Algorithm 1), ``"semi_implicit_euler"`` or ``"rk4"``.
         u_min, u_max: control bounds (default: the model's); sampled controls are clamped to them.
         u_init: value given to knots that enter the horizon at its end.
         keep_nominal, keep_zero: make sample 0 the current plan and sample 1 the zero control.
         keep_states: keep the sampled state trajectories (for recording) in :attr:`last_samples`.
-        noise_channel: ``"control"`` (the perturbation is added to the controls, ``B = G``) or ``"system"``
-            (the noise ``z ~ N(0, Sigma)``, ``(nw,)`` per knot, enters the state through ``B(x) z sqrt(dt)``
-            with ``B`` evaluated at the current state, and the plan moves by ``H^-1 calG sum_k w_k z_k / sqrt(dt)``,
-            eq. 2.16-2.17; needs ``substeps=1``; ``keep_zero`` does not apply).
+        iterations: optimisation rounds per command (sample, roll out, update), each with new samples.
+        noise_decay: the perturbations of round ``i`` are scaled by ``noise_decay ** i`` (an annealed schedule
+            as in DIAL-MPC, Xue et al. 2024; 1: no annealing).
         seed: seed of the controller's own ``torch.Generator``.
         compile: run the command compiled by TorchInductor (:mod:`torch_mppi.compiled`): the same numbers as
             the eager command, much faster for many samples. Where compiling fails, a warning is given once
@@ -111,9 +246,20 @@ class SamplingController:
         compile_chunk: model steps per compiled piece of the rollout (default: chosen from the integrator).
     """
 
-    #: attributes :meth:`update` sets for recording (e.g. the weights); a compiled command returns them from its
-    #: last graph and sets them after each command, as the eager update does
-    kept_by_update: tuple[str, ...] = ()
+    #: the name of ``controller=NAME`` in the app (registered when the class is defined)
+    name: ClassVar[str | None] = None
+    #: the variant's state (a dataclass of tensors with the batch shape in front and a ``plan`` field)
+    State: ClassVar[type] = PlanState
+    #: whether the compiled engine can run this variant
+    compilable: ClassVar[bool] = True
+    #: attributes that change while the controller runs (not settings: they do not key compiled graphs)
+    RUNTIME = frozenset({"state", "generator", "engine", "last_samples", "last_weights", "last_updated_plan",
+                         "kept_plan_count", "_diag_names"})
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.__dict__.get("name"):
+            CONTROLLERS[cls.name] = cls
 
     def __init__(
         self,
@@ -133,7 +279,8 @@ class SamplingController:
         keep_nominal: bool = True,
         keep_zero: bool = True,
         keep_states: bool = False,
-        noise_channel: str = "control",
+        iterations: int = 1,
+        noise_decay: float = 1.0,
         seed: int = 0,
         compile: bool = False,
         compile_chunk: int | None = None,
@@ -147,16 +294,13 @@ class SamplingController:
                 f"control_dt={self.control_dt} is not accepted: it must be <= horizon * dt = {self.horizon * self.dt}"
             )
         self.substeps = _checks.at_least("substeps", substeps, 1)
-        self.interpolation = _checks.one_of("interpolation", interpolation, ("hold", "linear"))
+        self.interpolation = _checks.one_of("interpolation", interpolation, ("hold", "linear", "cubic"))
         self.integrator = get_integrator(integrator)
         self.integrator_name, self.step_of = integrator, get_step(integrator)
-        self.noise_channel = _checks.one_of("noise_channel", noise_channel, ("control", "system"))
-        nw = model.B(model.hanging()).shape[-1] if noise_channel == "system" else model.nu
-        if noise.nu != nw:
-            what = "the columns of the model's B(x)" if noise_channel == "system" else "the model's nu"
-            raise ValueError(f"noise has nu={noise.nu}: {what}, {nw}, is required")
-        if noise_channel == "system" and substeps != 1:
-            raise ValueError(f"substeps={substeps} is not accepted with noise_channel='system': it must be 1")
+        self.iterations = _checks.at_least("iterations", iterations, 1)
+        self.noise_decay = _checks.positive("noise_decay", noise_decay)
+        if noise.nu != self.noise_width(model):
+            raise ValueError(f"noise has nu={noise.nu}: {self.noise_width(model)} (the model's nu) is required")
         self.model, self.cost = model, cost
         self.noise = noise.to(device=model.device, dtype=model.dtype)
 
@@ -167,16 +311,28 @@ class SamplingController:
         _checks.bounds("u_min", self.u_min, "u_max", self.u_max)
         self.u_init = float(u_init)
         self.keep_nominal, self.keep_zero, self.keep_states = keep_nominal, keep_zero, keep_states
-        self.generator = torch.Generator(device=model.device).manual_seed(seed)
         self.step_dt = self.dt / self.substeps
         self.knot_to_step = self._interpolation_matrix()  # (N * substeps, N)
         self.shift_matrix = self._shift_matrix()  # (N, N + 1)
-        self.plan: Tensor | None = None
+        self.nominal_coefficients = self._sample_coefficients()
+        self.compile_chunk = None if compile_chunk is None else _checks.at_least("compile_chunk", compile_chunk, 1)
+        self.generator = torch.Generator(device=model.device).manual_seed(seed)
+        self.state: Any = None
         self.last_samples: Samples | None = None
+        self.last_weights: Tensor | None = None  # (..., K) the last update's weights, for recording
+        self.last_updated_plan: Tensor | None = None  # (..., N, nu) the last update, before the shift
         self.kept_plan_count = 0
-        if compile_chunk is not None:
-            _checks.at_least("compile_chunk", compile_chunk, 1)
-        self.engine = CommandEngine(self, compile=bool(compile), chunk=compile_chunk)
+        self._diag_names: list[str] = []
+        self.engine: Any = EagerEngine(self)
+        if compile and not self.compilable:
+            warnings.warn(f"{type(self).__name__} runs eagerly: compile=True does not apply to it", RuntimeWarning,
+                          stacklevel=2)
+        elif compile and _compiled_engine is not None:
+            self.engine = _compiled_engine(self, self.compile_chunk)
+
+    def noise_width(self, model: ControlAffineSystem) -> int:
+        """The ``nu`` the noise must have: the model's controls (the system-noise form: ``B(x)``'s columns)."""
+        return model.nu
 
     @property
     def compile_seconds(self) -> float:
@@ -185,194 +341,246 @@ class SamplingController:
 
     @property
     def compiled(self) -> bool:
-        """Whether commands run compiled (``compile=True`` and compiling succeeded)."""
-        return self.engine.active
+        """Whether commands run compiled (``compile=True``, a compilable variant, and compiling succeeded)."""
+        return bool(self.engine.active)
+
+    @property
+    def plan(self) -> Tensor | None:
+        """The current plan ``(..., N, nu)`` (``None`` before the first command or :meth:`reset`)."""
+        return None if self.state is None else self.state.plan
+
+    def compile_key(self) -> tuple:
+        """What the compiled stages depend on besides shapes: every setting (tensors and other objects by
+        identity, plain values by value); the graphs are rebuilt when any of it changes."""
+        settings = sorted((k, v) for k, v in vars(self).items() if k not in self.RUNTIME)
+        return (self.model.params, *(item for k, v in settings for item in (k, v)))
 
     # -- the plan ---------------------------------------------------------------------------------
     def _interpolation_matrix(self) -> Tensor:
         n, s = self.horizon, self.substeps
-        idx = torch.arange(n * s, dtype=torch.float64) / s  # time of each model step in knots
-        W = torch.zeros(n * s, n, dtype=torch.float64)
-        lo = idx.floor().long()
+        times = torch.arange(n * s, dtype=torch.float64) / s  # time of each model step in knots
         if self.interpolation == "hold":
-            W[torch.arange(n * s), lo] = 1.0
+            W = torch.zeros(n * s, n, dtype=torch.float64)
+            W[torch.arange(n * s), times.floor().long()] = 1.0
+        elif self.interpolation == "linear":
+            W = resampling_matrix(times, n)
         else:
-            frac = idx - lo
-            hi = (lo + 1).clamp(max=n - 1)
-            W[torch.arange(n * s), lo] += 1.0 - frac
-            W[torch.arange(n * s), hi] += frac
+            W = cubic_matrix(times, n)
         return W.to(dtype=self.model.dtype, device=self.model.device)
 
     def _shift_matrix(self) -> Tensor:
-        """Linear resampling of the knots at ``i + control_dt / dt``; index ``N`` stands for ``u_init``."""
-        n = self.horizon
-        pos = torch.arange(n, dtype=torch.float64) + self.control_dt / self.dt
-        lo = pos.floor().long().clamp(max=n)
-        frac = pos - lo
-        hi = (lo + 1).clamp(max=n)
-        M = torch.zeros(n, n + 1, dtype=torch.float64)
-        M[torch.arange(n), lo] += 1.0 - frac
-        M[torch.arange(n), hi] += frac
-        return M.to(dtype=self.model.dtype, device=self.model.device)
+        """Linear resampling of the knots at ``i + control_dt / dt``; index ``N`` stands for the entering value."""
+        pos = torch.arange(self.horizon, dtype=torch.float64) + self.control_dt / self.dt
+        return resampling_matrix(pos, self.horizon + 1).to(dtype=self.model.dtype, device=self.model.device)
+
+    def _sample_coefficients(self) -> tuple[Tensor, Tensor]:
+        """``(a, b)``, each ``(K,)``: sample ``k`` is ``a_k plan + b_k knots_k`` (1 and 0 except sample 0 with
+        ``keep_nominal``: the plan, and sample 1 with ``keep_zero``: zero). Reading them in compiled code costs
+        less than an index test."""
+        a = torch.zeros(self.num_samples, dtype=self.model.dtype, device=self.model.device)
+        b = torch.ones_like(a)
+        if self.keep_nominal:
+            a[0], b[0] = 1.0, 0.0
+        if self.keep_zero and self.num_samples > 1:
+            a[1], b[1] = 0.0, 0.0
+        return a, b
+
+    def init_state(self, batch_shape: tuple[int, ...] = ()) -> Any:
+        """The state of a new episode: the plan ``u_init`` everywhere, ``(*batch, N, nu)``."""
+        shape = (*batch_shape, self.horizon, self.model.nu)
+        return PlanState(torch.full(shape, self.u_init, dtype=self.model.dtype, device=self.model.device))
 
     def reset(self, batch_shape: tuple[int, ...] = (), plan: Tensor | None = None) -> None:
-        """Start a new episode: the plan becomes ``plan`` or ``u_init`` everywhere, shape ``(*batch, N, nu)``."""
-        shape = (*batch_shape, self.horizon, self.model.nu)
-        if plan is None:
-            plan = torch.full(shape, self.u_init, dtype=self.model.dtype, device=self.model.device)
-        self.plan = torch.clamp(plan.expand(shape).clone(), self.u_min, self.u_max)
+        """Start a new episode: :meth:`init_state`, its plan replaced by ``plan`` (broadcast to
+        ``(*batch, N, nu)``) if given, and clamped to the bounds."""
+        state = self.init_state(tuple(batch_shape))
+        if plan is not None:
+            if plan.ndim < 2 or plan.shape[-2:] != state.plan.shape[-2:]:
+                raise ValueError(
+                    f"plan has shape {tuple(plan.shape)}: shape (..., {self.horizon}, {self.model.nu}) is accepted"
+                )
+            state = replace(state, plan=plan.to(dtype=self.model.dtype, device=self.model.device)
+                            .expand(state.plan.shape).clone())
+        self.state = replace(state, plan=torch.clamp(state.plan, self.u_min, self.u_max))
         self.kept_plan_count = 0
 
-    def shifted(self, plan: Tensor) -> Tensor:
-        """``plan`` advanced by ``control_dt`` (the warm start of the next command)."""
-        tail = torch.full_like(plan[..., :1, :], self.u_init)
-        return torch.einsum("nm,...mu->...nu", self.shift_matrix, torch.cat((plan, tail), dim=-2))
+    def shifted(self, knots: Tensor, fill: Tensor | float) -> Tensor:
+        """``knots (..., N, m)`` advanced by ``control_dt``, ``fill`` entering at the end."""
+        tail = torch.zeros_like(knots[..., :1, :]) + fill
+        return torch.einsum("nm,...mu->...nu", self.shift_matrix, torch.cat((knots, tail), dim=-2))
 
-    def shift(self) -> None:
-        """Advance the plan by ``control_dt``."""
-        assert self.plan is not None
-        self.plan = self.shifted(self.plan)
+    def shift(self, state: Any) -> Any:
+        """The state of the next command: the plan advanced by ``control_dt`` (``u_init`` entering)."""
+        return replace(state, plan=self.shifted(state.plan, self.u_init))
 
     def knots_to_controls(self, knots: Tensor) -> Tensor:
         """Controls at every model step, ``(..., N, nu)`` -> ``(..., N * substeps, nu)``."""
-        if self.substeps == 1 and self.interpolation == "hold":
+        if self.substeps == 1:
             return knots
         return torch.einsum("tn,...nu->...tu", self.knot_to_step, knots)
 
-    # -- one command ------------------------------------------------------------------------------
-    def noise_shape(self, plan: Tensor) -> tuple[int, ...]:
-        """The shape in which one command's perturbations are drawn, before the control dimension (here
-        ``(..., K, N)``; MPPI draws ``(N, ..., K)``, so that the sample index is innermost in memory)."""
-        return (*plan.shape[:-2], self.num_samples, self.horizon)
+    # -- what a variant implements ----------------------------------------------------------------
+    def noise_shape(self, batch_shape: tuple[int, ...]) -> tuple[int, ...]:
+        """The shape of one command's perturbations before the control dimension: ``(N, ..., K)``, horizon first
+        and the sample innermost in memory."""
+        return (self.horizon, *batch_shape, self.num_samples)
 
-    def draw(self, plan: Tensor) -> Tensor:
-        """What one command takes from the controller's generator, drawn eagerly (never compiled)."""
-        return self.noise.draw(self.noise_shape(plan), self.generator)
+    def draw(self, batch_shape: tuple[int, ...]) -> Tensor:
+        """What one round takes from the controller's generator, drawn eagerly (never compiled)."""
+        return self.noise.draw(self.noise_shape(batch_shape), self.generator)
 
-    def perturb(self, plan: Tensor, drawn: Tensor | None = None) -> Tensor:
-        """Perturbations of the knots, ``(..., K, N, nu)``, before clamping, from :meth:`draw`'s ``drawn``."""
+    def perturbations(self, drawn: Tensor, batch_shape: tuple[int, ...], scale: Tensor) -> Tensor:
+        """``scale * eps``, ``eps ~`` the noise, as ``(..., K, N, nu)`` (a view of ``(N, ..., K, nu)``)."""
+        eps = self.noise.transform(self.noise_shape(batch_shape), drawn)
+        return (eps * scale).movedim(0, -2)
+
+    def perturb(self, state: Any, drawn: Tensor, scale: Tensor) -> Tensor:
+        """The sampled knots ``(..., K, N, nu)`` before clamping; ``scale`` multiplies the noise."""
         raise NotImplementedError
 
-    def update(self, plan: Tensor, samples: Samples) -> tuple[Tensor, dict[str, Tensor]]:
-        """The new plan from the samples, and this variant's diagnostics."""
+    def update(self, state: Any, samples: Samples) -> tuple[Any, dict[str, Tensor]]:
+        """The new state from the samples, and this variant's diagnostics (with ``weights (..., K)``)."""
         raise NotImplementedError
 
-    def sample(self, plan: Tensor, drawn: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """Stage 1: perturb and clamp the knots, laid out with the sample innermost.
+    # -- the stages of one command (tensors in, tuples of tensors out) -----------------------------
+    def sample_stage(self, x: Tensor, drawn: Tensor, scale: Tensor, *fields_: Tensor) -> tuple[Tensor, ...]:
+        """Perturb and clamp the knots, laid out with the sample innermost, and the rollouts' start.
 
-        Returns ``knots_t (N, nu, ..., K)`` (clamped; :func:`k_outside` gives the ``(..., K, N, nu)`` view), the
-        clamped share ``(...)`` and the controls at every model step ``(T, nu, ..., K)`` (``knots_t`` itself when
-        the knots are the controls). Computing in this layout keeps a compiled command from transposing the
-        ``K x N`` knots (the perturbations of MPPI are drawn ``(N, ..., K)`` already)."""
-        eps_t = k_inside(self.perturb(plan, drawn))  # (N, nu, ..., K), a view
-        plan_t = k_inside(plan.unsqueeze(-3))  # (N, nu, ..., 1)
+        Returns the rollouts' state ``(nx + 1, ..., K)`` (the components of ``x`` and a zero running cost),
+        ``knots_t (N, nu, ..., K)`` (clamped), the clamped share ``(...)`` and, where the knots are not the
+        controls, the controls at every model step ``(T, nu, ..., K)``."""
+        state = self.State(*fields_)
+        knots_t = k_inside(self.perturb(state, drawn, scale))  # (N, nu, ..., K), a view
+        plan_t = k_inside(state.plan.unsqueeze(-3))  # (N, nu, ..., 1)
         if self.keep_nominal or self.keep_zero:
-            # sample 0 the plan, sample 1 zero: plan * a_k + eps * b_k (an index test inside compiled code costs
-            # more than reading a and b)
-            a, b = self._sample_coefficients()
-            wanted = plan_t * a + eps_t * b
+            a, b = self.nominal_coefficients
+            wanted = plan_t * a + knots_t * b
         else:
-            wanted = plan_t + eps_t
+            wanted = knots_t
         shape = (1, self.model.nu) + (1,) * (wanted.ndim - 2)
         knots_t = torch.clamp(wanted, self.u_min.reshape(shape), self.u_max.reshape(shape)).contiguous()
         clamped = (knots_t != wanted).to(knots_t.dtype).mean(dim=(0, 1, -1))
-        if self.substeps == 1 and self.interpolation == "hold":
-            return knots_t, clamped, knots_t
-        return knots_t, clamped, torch.einsum("tn,n...->t...", self.knot_to_step, knots_t).contiguous()
+        start = [c.unsqueeze(-1).expand(knots_t.shape[2:]) for c in x.unbind(-1)]
+        rollout = torch.stack([*start, x.new_zeros(knots_t.shape[2:])])
+        if self.substeps == 1:
+            return rollout, knots_t, clamped
+        return rollout, knots_t, clamped, torch.einsum("tn,n...->t...", self.knot_to_step, knots_t).contiguous()
 
-    def _sample_coefficients(self) -> tuple[Tensor, Tensor]:
-        """``(a, b)``, each ``(K,)``: the plan's and the perturbation's share of each sample (1 and 1, except
-        sample 0 with ``keep_nominal``: 1 and 0, and sample 1 with ``keep_zero``: 0 and 0)."""
-        key = (self.num_samples, self.keep_nominal, self.keep_zero, self.model.dtype, self.model.device)
-        if getattr(self, "_coefficients_key", None) != key:
-            with untraced():  # constants of a traced graph, not operations in it
-                a = torch.ones(self.num_samples, dtype=self.model.dtype, device=self.model.device)
-                b = a.clone()
-                if self.keep_nominal:
-                    b[0] = 0.0
-                if self.keep_zero and self.num_samples > 1:
-                    a[1], b[1] = 0.0, 0.0
-            self._coefficients_key, self._coefficients = key, (a, b)
-        return self._coefficients
+    def rollout_stage(self, rollout: Tensor, controls: Tensor) -> tuple[Tensor, ...]:
+        """The rollout ``(nx + 1, ..., K)`` through ``controls (T', nu, ..., K)``, adding the running cost; with
+        ``keep_states`` also the states reached, ``(..., K, T', nx)``."""
+        nx = self.model.nx
+        states: list[Components] | None = [] if self.keep_states else None
+        end, total = rollout_of(self.model, self.step_of, Components(rollout[:nx].unbind(0)), controls, self.cost,
+                                self.step_dt, rollout[nx], states)
+        out = torch.stack([*end, total])
+        return (out,) if states is None else (out, stack_states(states))
 
-    def start(self, x: Tensor) -> Components:
-        """The rollouts' initial state: ``x (..., nx)`` as components of shape ``(..., K)``."""
-        return Components(c.unsqueeze(-1).expand(*x.shape[:-1], self.num_samples) for c in x.unbind(-1))
+    def finish_stage(self, rollout: Tensor, knots_t: Tensor, clamped: Tensor, *fields_: Tensor) -> tuple[Tensor, ...]:
+        """Terminal cost, update, bounds, and the shift: ``(cost, weights, u, updated plan, *updated state,
+        *shifted state, *diagnostics)``."""
+        nx = self.model.nx
+        cost = finite_or_inf(accumulate(rollout[nx], self.cost.terminal_of(Components(rollout[:nx].unbind(0))), 1.0))
+        state = self.State(*fields_)
+        samples = Samples(knots=k_outside(knots_t), cost=cost, states=None, clamped=clamped, plan=state.plan)
+        return self.finish_samples(state, samples)
 
-    def advance(
-        self, x: Components, total: Tensor, controls: Tensor, states: list[Components] | None = None
-    ) -> tuple[Components, Tensor]:
-        """Stage 2: the rollout through ``controls (T', nu, ..., K)``, adding the running cost to ``total``."""
-        return rollout_of(self.model, self.step_of, x, controls, self.cost, self.step_dt, total, states)
+    def finish_samples(self, state: Any, samples: Samples) -> tuple[Tensor, ...]:
+        """:meth:`finish_stage` from the samples: the update, and the previous state kept where nothing is finite."""
+        new, extras = self.update(state, samples)
+        extras = dict(extras)
+        weights = extras.pop("weights")
+        new = replace(new, plan=torch.clamp(new.plan, self.u_min, self.u_max))
+        finite = torch.isfinite(samples.cost)
+        any_finite = finite.any(-1)
+        new = keep_where(any_finite, new, state)
+        masked = torch.where(finite, samples.cost, torch.zeros_like(samples.cost))
+        common = {
+            "min_cost": samples.cost.amin(-1),
+            "mean_cost": masked.sum(-1) / finite.sum(-1).clamp(min=1),
+            "clamped": samples.clamped,
+            "ess": torch.where(any_finite, 1.0 / (weights * weights).sum(-1).clamp(min=1e-30),
+                               torch.zeros_like(samples.clamped)),
+            "nonfinite": (~finite).sum(-1),
+            "kept_plan": (~any_finite).to(torch.int64),
+        }
+        diagnostics = {**common, **extras}
+        self._diag_names = list(diagnostics)
+        shifted = self.shift(new)
+        return (samples.cost, weights, new.plan[..., 0, :], new.plan, *state_tensors(new), *state_tensors(shifted),
+                *diagnostics.values())
 
-    def finish(
-        self, x: Components, total: Tensor, plan: Tensor, knots: Tensor, clamped: Tensor
-    ) -> tuple[Tensor, Tensor, Tensor, dict[str, Tensor]]:
-        """Stage 3: terminal cost, update, bounds and shift. Returns the costs ``(..., K)``, the next plan
-        (shifted), the control to apply ``(..., nu)`` and the variant's diagnostics."""
-        cost = finite_or_inf(accumulate(total, self.cost.terminal_of(x), 1.0))
-        samples = Samples(knots=knots, cost=cost, states=None, clamped=clamped, plan=plan)
-        new_plan, info = self.update(plan, samples)
-        new_plan = torch.clamp(new_plan, self.u_min, self.u_max)
-        return cost, self.shifted(new_plan), new_plan[..., 0, :], info
+    # -- one command ------------------------------------------------------------------------------
+    def run_stages(self, x: Tensor, state: Any, draws: list[Tensor], sample: Callable, rollout: Callable,
+                   finish: Callable) -> CommandRun:
+        """The command from its stages (or compiled forms of them): each round is ``sample`` -> ``rollout``
+        -> ``finish``, see :meth:`run_rounds`."""
 
-    def compile_key(self) -> tuple:
-        """What the compiled stages depend on besides shapes: they are rebuilt when any of it changes."""
-        return (
-            self.model, self.model.params, self.cost, self.noise, self.num_samples, self.horizon, self.dt,
-            self.control_dt, self.substeps, self.interpolation, self.integrator_name, self.u_min, self.u_max,
-            self.u_init, self.keep_nominal, self.keep_zero, self.keep_states,
-        )
+        def round_(fields_: tuple[Tensor, ...], drawn: Tensor, scale: Tensor):
+            start, knots_t, clamped, *extra = sample(x, drawn, scale, *fields_)
+            result = rollout(start, extra[0] if extra else knots_t)
+            out = finish(result[0], knots_t, clamped, *fields_)
+            states = None
+            if len(result) > 1:  # the kept states, the start first: (..., K, T + 1, nx)
+                states = torch.cat((start[: self.model.nx].movedim(0, -1).unsqueeze(-2), result[1]), dim=-2)
+            return out, k_outside(knots_t), clamped, states
 
-    def _sample_system_noise(self, x: Tensor) -> Samples:
-        """Noise through ``B(x)``: every sample follows the plan, driven by its own ``B z sqrt(dt)``.
+        return self.run_rounds(x, state, draws, round_)
 
-        ``eps`` is returned as the control-space step ``H^-1 calG z / sqrt(dt)``, so the variant's update
-        ``sum_k w_k eps_k`` is eq. 2.16.
-        """
-        z = self.perturb(self.plan)  # (..., K, N, nw)
-        if self.keep_nominal:
-            z[..., 0, :, :] = 0.0
-        Bx = self.model.B(x)  # (..., nx, nw)
-        root_dt = self.dt**0.5
-        state_noise = root_dt * torch.einsum("...xw,...knw->...knx", Bx, z)
-        gain = path_integral_gain(self.model.G(x), Bx)  # (..., nu, nw)
-        eps = torch.einsum("...uw,...knw->...knu", gain, z) / root_dt
-        knots = self.plan.unsqueeze(-3).expand(eps.shape)
-        result = rollout(
-            self.model, self.integrator_name, x, knots, self.cost, self.step_dt, self.keep_states, state_noise
-        )
-        clamped = torch.zeros(x.shape[:-1], dtype=x.dtype, device=x.device)
-        return Samples(knots=knots, eps=eps, cost=result.cost, states=result.states, clamped=clamped)
-
-    def _command_system_noise(self, x: Tensor) -> tuple[Tensor, dict[str, Tensor], Samples]:
-        """One eager command with ``noise_channel="system"``: sample, update, bound and shift the plan."""
-        samples = self._sample_system_noise(x)
-        new_plan, info = self.update(self.plan, samples)
-        new_plan = torch.clamp(new_plan, self.u_min, self.u_max)
-        self.plan = self.shifted(new_plan)
-        return new_plan[..., 0, :], info, samples
+    def run_rounds(self, x: Tensor, state: Any, draws: list[Tensor], round_: Callable) -> CommandRun:
+        """``iterations`` rounds from ``state`` (one per draw), each round's update the next one's state, the
+        perturbations of round ``i`` scaled by ``noise_decay ** i``; the last round's shifted state is the next
+        command's. ``round_(fields, drawn, scale)`` returns :meth:`finish_samples`' tuple, the knots, the
+        clamped share and the kept states."""
+        fields_ = state_tensors(state)
+        n = len(fields_)
+        kept = None
+        for i, drawn in enumerate(draws):
+            around = self.State(*fields_).plan  # the plan this round samples around
+            out, knots, clamped, states = round_(fields_, drawn, x.new_tensor(self.noise_decay**i))
+            fields_ = out[4 : 4 + n]
+            kept_plan = out[4 + 2 * n + self._diag_names.index("kept_plan")]
+            kept = kept_plan if kept is None else kept + kept_plan
+        diagnostics = dict(zip(self._diag_names, out[4 + 2 * n :]))
+        diagnostics["kept_plan"] = kept
+        return CommandRun(u=out[2], state=self.State(*out[4 + n : 4 + 2 * n]), updated_plan=out[3], cost=out[0],
+                          weights=out[1], knots=knots, plan=around, clamped=clamped, states=states,
+                          diagnostics=diagnostics)
 
     def command(self, x: Tensor) -> tuple[Tensor, Diagnostics]:
         """The control to apply now, ``(..., nu)``, for the state ``x (..., nx)``, and its diagnostics.
 
-        Samples, rolls out, updates the plan, takes its first value and shifts the plan by ``control_dt``.
+        Samples, rolls out and updates (``iterations`` times), takes the plan's first value and shifts the
+        state by ``control_dt``.
         """
         start = time.perf_counter()
         _checks.last_dim("x", x, self.model.nx)
         if x.dtype != self.model.dtype:
             raise ValueError(f"x has dtype {x.dtype}: the model's dtype {self.model.dtype} is required")
-        if self.plan is None or self.plan.shape[:-2] != x.shape[:-1]:
-            self.reset(tuple(x.shape[:-1]))
-        if self.noise_channel == "system":  # eager: B(x) and the gain of eq. 2.16-2.17 at the current state
-            with torch.no_grad():
-                u, info, samples = self._command_system_noise(x)
-            self.kept_plan_count += int(info["kept_plan"].sum())
-            self.last_samples = samples
-            return u, Diagnostics(clamped=samples.clamped, wall_time=time.perf_counter() - start, **info)
+        batch = tuple(x.shape[:-1])
+        if self.state is None or tuple(self.state.plan.shape[:-2]) != batch:
+            self.reset(batch)
+        draws = [self.draw(batch) for _ in range(self.iterations)]
         with torch.no_grad():
-            run = self.engine.run(x, self.plan, self.draw(self.plan))
-        self.kept_plan_count += int(run.info["kept_plan"].sum())
-        self.last_samples = Samples(run.knots, run.cost, run.states, run.clamped, plan=self.plan)
-        self.plan = run.plan
-        return run.u, Diagnostics(clamped=run.clamped, wall_time=time.perf_counter() - start, **run.info)
+            run = self.engine.run(x, self.state, draws)
+        self.state = run.state
+        self.kept_plan_count += int(run.diagnostics["kept_plan"].sum())
+        self.last_samples = Samples(run.knots, run.cost, run.states, run.clamped, plan=run.plan)
+        self.last_weights, self.last_updated_plan = run.weights, run.updated_plan
+        d = run.diagnostics
+        extras = {k: v for k, v in d.items() if k not in COMMON_DIAGNOSTICS}
+        return run.u, Diagnostics(**{k: d[k] for k in COMMON_DIAGNOSTICS}, extras=extras,
+                                  wall_time=time.perf_counter() - start)
+
+
+def settings_of(cls: type[SamplingController]) -> dict[str, inspect.Parameter]:
+    """Every keyword a controller class accepts (its own and its bases'), by name, in order."""
+    out: dict[str, inspect.Parameter] = {}
+    for klass in reversed(cls.__mro__):
+        init = klass.__dict__.get("__init__")
+        if init is None or klass is object:
+            continue
+        for name, p in inspect.signature(init).parameters.items():
+            if name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+                out[name] = p
+    return out

@@ -1,8 +1,8 @@
-"""Model Predictive Path Integral control (seed Algorithm 1; Williams et al. 2017's information-theoretic form).
+"""Model Predictive Path Integral control (Williams et al. 2017, 2018; the report's Algorithm 1).
 
 One command: perturb the plan's knots with ``eps_k ~ N(0, Sigma)``, roll out the ``K`` samples, give each the
 cost ``S_k = S(tau_k) + lambda sum_i u_i^T Sigma^-1 eps_{k,i}``, weight them by
-``w_k = softmax(-S_k / lambda)`` (eq. 2.13, computed in log space) and move the plan by ``sum_k w_k eps_k``
+``w_k = softmax(-S_k / lambda)`` (the report's eq. 2.13, in log space) and move the plan by ``sum_k w_k eps_k``
 (eq. 2.16 with ``H^-1 calG = I`` when the noise enters through the control channel).
 """
 
@@ -14,7 +14,10 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
-from torch_mppi.controllers.base import Samples, SamplingController
+from torch_mppi.controllers.base import PlanState, Samples, SamplingController
+
+ESS_BISECTION_STEPS = 24  # bisection steps on log(lambda) of temperature="ess" (log range 24: 1.4e-6 resolution)
+ESS_LOG_RANGE = (-12.0, 12.0)  # log(lambda / spread) searched, spread = median - min of the costs
 
 
 def mppi_weights(cost: Tensor, temperature: Tensor | float) -> Tensor:
@@ -42,79 +45,103 @@ def free_energy(cost: Tensor, temperature: Tensor | float) -> Tensor:
     return -lam * (torch.logsumexp(logits, dim=-1) - torch.log(count))
 
 
+def cost_spread(cost: Tensor) -> Tensor:
+    """``median_k S_k - min_k S_k`` over the finite samples, ``(..., K)`` -> ``(...)`` (at least 1e-6; 1 where none
+    is finite): the scale of a relative temperature."""
+    finite = torch.isfinite(cost)
+    lowest = torch.where(finite, cost, torch.full_like(cost, torch.finfo(cost.dtype).max)).amin(-1)
+    median = torch.where(finite, cost, torch.full_like(cost, float("nan"))).nanmedian(-1).values  # lower median
+    spread = torch.where(finite.any(-1), median - lowest, torch.ones_like(lowest))
+    return spread.clamp(min=1e-6)
+
+
 class MPPI(SamplingController):
     """MPPI over the shared sampling machinery (see :class:`SamplingController` for the plan's arguments).
 
     Args:
         lambda_: the temperature. With ``temperature="absolute"`` it is lambda itself; with ``"relative"``
             lambda is ``lambda_ * (median_k S_k - min_k S_k)`` of each command's state costs (a scale-free
-            choice that measured better on the acrobot).
+            choice that measured better on the acrobot); with ``"ess"`` lambda is found in each command, by
+            bisection on ``log(lambda)``, so that the effective sample size is ``ess_target * K``.
+        temperature: ``"absolute"``, ``"relative"`` or ``"ess"``.
+        ess_target: the share of K the effective sample size aims at with ``temperature="ess"``, in (0, 1).
         information_cost: add the control-cost term ``lambda u^T Sigma^-1 eps`` of the information-theoretic
             derivation (it keeps the update unbiased when the plan is not zero).
         **kwargs: the arguments of :class:`SamplingController`.
     """
 
-    kept_by_update = ("last_weights", "last_updated_plan")
+    name = "mppi"
 
     def __init__(
         self,
         *args,
         lambda_: float = 0.1,
         temperature: str = "relative",
-        information_cost: bool = True,
+        ess_target: float = 0.1,
+        information_cost: bool = False,
         **kwargs,
     ) -> None:
         self.lambda_ = _checks.positive("lambda_", lambda_)
-        self.temperature = _checks.one_of("temperature", temperature, ("absolute", "relative"))
-        self.information_cost = information_cost
-        self.last_weights: Tensor | None = None  # (..., K) of the last command, for recording
-        self.last_updated_plan: Tensor | None = None  # (..., N, nu) the last update, before clamping and shift
+        self.temperature = _checks.one_of("temperature", temperature, ("absolute", "relative", "ess"))
+        self.ess_target = _checks.open_unit("ess_target", ess_target)
+        self.information_cost = bool(information_cost)
         super().__init__(*args, **kwargs)
 
-    def noise_shape(self, plan: Tensor) -> tuple[int, ...]:
-        return (self.horizon, *plan.shape[:-2], self.num_samples)  # sampled (N, ..., K): K inside in memory
+    def perturb(self, state: PlanState, drawn: Tensor, scale: Tensor) -> Tensor:
+        return state.plan.unsqueeze(-3) + self.perturbations(drawn, state.plan.shape[:-2], scale)
 
-    def perturb(self, plan: Tensor, drawn: Tensor | None = None) -> Tensor:
-        shape = self.noise_shape(plan)
-        z = self.noise.transform(shape, self.noise.draw(shape, self.generator) if drawn is None else drawn)
-        return z.movedim(0, -2)  # (..., K, N, nu)
+    # -- the weights ------------------------------------------------------------------------------
+    def log_weights(self, cost: Tensor, lam: Tensor) -> Tensor:
+        """Unnormalised log-weights ``(..., K)`` of the finite ``cost`` at temperature ``lam (...)``:
+        ``-S_k / lambda`` (a variant with another weighting overrides this)."""
+        return -cost / lam.unsqueeze(-1)
 
-    def compile_key(self) -> tuple:
-        return (*super().compile_key(), self.lambda_, self.temperature, self.information_cost)
+    def weights_at(self, cost: Tensor, lam: Tensor, offset: Tensor | float = 0.0) -> Tensor:
+        """Normalised weights ``(..., K)`` (0 for non-finite samples); ``offset (..., K)`` is added to the
+        log-weights (the information term, which does not scale with lambda)."""
+        finite = torch.isfinite(cost)
+        safe = torch.where(finite, cost, torch.zeros_like(cost))
+        logits = torch.where(finite, self.log_weights(safe, lam) + offset, torch.full_like(cost, -math.inf))
+        any_finite = finite.any(-1, keepdim=True)
+        logits = torch.where(any_finite, logits, torch.zeros_like(logits))
+        return torch.where(any_finite, torch.softmax(logits, dim=-1), torch.zeros_like(logits))
 
-    def temperature_of(self, cost: Tensor) -> Tensor:
+    def temperature_of(self, cost: Tensor, offset: Tensor | float = 0.0) -> Tensor:
         """The lambda of this command, ``(...)``."""
         if self.temperature == "absolute":
             return torch.full(cost.shape[:-1], self.lambda_, dtype=cost.dtype, device=cost.device)
-        finite = torch.isfinite(cost)
-        lowest = torch.where(finite, cost, torch.full_like(cost, torch.finfo(cost.dtype).max)).amin(-1)
-        # the (lower) median of the finite costs: non-finite ones are left out as NaN
-        median = torch.where(finite, cost, torch.full_like(cost, float("nan"))).nanmedian(-1).values
-        spread = torch.where(finite.any(-1), median - lowest, torch.ones_like(lowest))
-        return self.lambda_ * spread.clamp(min=1e-6)
+        spread = cost_spread(cost)
+        if self.temperature == "relative":
+            return self.lambda_ * spread
+        return self.ess_temperature(cost, spread, offset)
 
-    def update(self, plan: Tensor, samples: Samples) -> tuple[Tensor, dict[str, Tensor]]:
-        lam = self.temperature_of(samples.cost)
-        cost = samples.cost
-        if self.information_cost:
-            # lambda * sum_i u_i^T Sigma^-1 eps_i, per sample
-            info = torch.einsum("...nu,uv,...knv->...k", plan, self.noise.precision, samples.eps)
-            cost = cost + lam.unsqueeze(-1) * info
-        weights = mppi_weights(cost, lam)
-        finite = torch.isfinite(cost)
-        any_finite = finite.any(-1)
+    def ess_temperature(self, cost: Tensor, spread: Tensor, offset: Tensor | float = 0.0) -> Tensor:
+        """lambda with ``ESS(lambda) / K = ess_target``: a fixed number of bisection steps on ``log(lambda /
+        spread)`` (ESS grows with lambda), inside the command (compiled too)."""
+        lo = torch.full_like(spread, ESS_LOG_RANGE[0])
+        hi = torch.full_like(spread, ESS_LOG_RANGE[1])
+        target = self.ess_target * cost.shape[-1]
+        for _ in range(ESS_BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            w = self.weights_at(cost, spread * torch.exp(mid), offset)
+            ess = 1.0 / (w * w).sum(-1).clamp(min=1e-30)
+            low = ess < target  # too few effective samples: a larger lambda
+            lo, hi = torch.where(low, mid, lo), torch.where(low, hi, mid)
+        return spread * torch.exp(0.5 * (lo + hi))
+
+    def information(self, state: PlanState, samples: Samples) -> Tensor | float:
+        """``sum_i u_i^T Sigma^-1 eps_i`` per sample, ``(..., K)`` (0 without ``information_cost``)."""
+        if not self.information_cost:
+            return 0.0
+        return torch.einsum("...nu,uv,...knv->...k", state.plan, self.noise.precision, samples.eps)
+
+    # -- the update -------------------------------------------------------------------------------
+    def update(self, state: PlanState, samples: Samples) -> tuple[PlanState, dict[str, Tensor]]:
+        info = self.information(state, samples)
+        offset = -info if isinstance(info, Tensor) else 0.0  # -S_k / lambda = -cost_k / lambda - info_k
+        lam = self.temperature_of(samples.cost, offset)
+        weights = self.weights_at(samples.cost, lam, offset)
         step = torch.einsum("...k,...knu->...nu", weights, samples.eps)
-        new_plan = plan + step  # all weights 0 where nothing is finite: the plan is kept
-        self.last_weights, self.last_updated_plan = weights, new_plan
-        state_finite = torch.isfinite(samples.cost)
-        masked = torch.where(state_finite, samples.cost, torch.zeros_like(samples.cost))
-        info = {
-            "ess": torch.where(any_finite, 1.0 / (weights**2).sum(-1).clamp(min=1e-30), torch.zeros_like(lam)),
-            "free_energy": free_energy(cost, lam),
-            "min_cost": samples.cost.amin(-1),
-            "mean_cost": masked.sum(-1) / state_finite.sum(-1).clamp(min=1),
-            "temperature": lam,
-            "nonfinite": (~finite).sum(-1),
-            "kept_plan": (~any_finite).to(torch.int64),
-        }
-        return new_plan, info
+        new = PlanState(state.plan + step)  # all weights 0 where nothing is finite: the plan is kept
+        total = samples.cost + lam.unsqueeze(-1) * info
+        return new, {"weights": weights, "free_energy": free_energy(total, lam), "temperature": lam}

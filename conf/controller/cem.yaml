@@ -1,0 +1,5 @@
+# CEM (torch_mppi.controllers.CEM); keys and defaults from the class's signature.
+defaults:
+  - /schema/controller/cem@_here_
+  - _self_
+name: cem
