@@ -168,3 +168,32 @@ def test_graphs_are_called_without_the_runtime_wrappers_and_give_the_same_number
     kept = inductor.compile_graph(fn, [x], numbers=False)
     assert not hasattr(kept, "wrapped")
     torch.testing.assert_close(kept(x)[0], graph(x)[0], rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("name", ["mppi", "predictive_sampling", "cem", "smooth_mppi", "log_mppi", "tsallis_mppi"])
+def test_every_variant_compiled_equals_eager_over_50_commands(name):
+    """The state a variant adapts (a CEM's std, a smooth MPPI's last control) is an input and an output of the
+    compiled graphs: 50 commands compiled give the eager numbers (float64)."""
+    from torch_mppi.controllers import CONTROLLERS
+
+    cls = CONTROLLERS[name]
+    model = CartPole(dtype=F64)
+    extra = {"iterations": 2, "noise_decay": 0.5} if name == "cem" else {}
+    if name != "predictive_sampling" and name != "cem":
+        extra["temperature"] = "ess" if name == "mppi" else "relative"
+    make = lambda compile: cls(model, swingup_cost(model), GaussianNoise(1, std=10.0, dtype=F64), num_samples=32,  # noqa: E731
+                               horizon=4, dt=0.05, control_dt=0.01, integrator="euler", seed=5, compile=compile,
+                               **extra)
+    eager, fast = make(False), make(True)
+    x = torch.tensor([[0.0, 0.0, 0.1, 0.0], [0.2, -0.1, 3.0, 0.5]], dtype=F64)
+    xa = xb = x
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # no fallback to eager
+        for _ in range(50):
+            ua, _ = eager.command(xa)
+            ub, _ = fast.command(xb)
+            torch.testing.assert_close(ub, ua, rtol=1e-9, atol=1e-9)
+            for a, b in zip(vars(eager.state).values(), vars(fast.state).values()):
+                torch.testing.assert_close(b, a, rtol=1e-9, atol=1e-9)
+            xa, xb = xa + 0.01 * model.dynamics(xa, ua), xb + 0.01 * model.dynamics(xb, ub)
+    assert fast.compiled

@@ -16,7 +16,8 @@ from torch import Tensor
 from torch_mppi import _checks
 from torch_mppi.controllers.base import PlanState, Samples, SamplingController
 
-ESS_BISECTION_STEPS = 24  # bisection steps on log(lambda) of temperature="ess" (log range 24: 1.4e-6 resolution)
+ESS_ROUNDS, ESS_GRID = 3, 16  # temperature="ess": rounds of a 16-point bracketing grid on log(lambda): a
+# resolution of 24 / 15^3 = 0.007 in log(lambda), as 12 halvings
 ESS_LOG_RANGE = (-12.0, 12.0)  # log(lambda / spread) searched, spread = median - min of the costs
 
 
@@ -116,17 +117,22 @@ class MPPI(SamplingController):
         return self.ess_temperature(cost, spread, offset)
 
     def ess_temperature(self, cost: Tensor, spread: Tensor, offset: Tensor | float = 0.0) -> Tensor:
-        """lambda with ``ESS(lambda) / K = ess_target``: a fixed number of bisection steps on ``log(lambda /
-        spread)`` (ESS grows with lambda), inside the command (compiled too)."""
+        """lambda with ``ESS(lambda) / K = ess_target``, found inside the command (compiled too) by a fixed
+        number of rounds of bisection on ``log(lambda / spread)`` generalised to a grid: each round evaluates
+        the ESS at ``ESS_GRID`` points of the bracket at once (ESS grows with lambda) and keeps the one
+        interval that holds the target. A few wide rounds instead of many sequential halvings keep the
+        compiled graph small."""
         lo = torch.full_like(spread, ESS_LOG_RANGE[0])
         hi = torch.full_like(spread, ESS_LOG_RANGE[1])
         target = self.ess_target * cost.shape[-1]
-        for _ in range(ESS_BISECTION_STEPS):
-            mid = 0.5 * (lo + hi)
-            w = self.weights_at(cost, spread * torch.exp(mid), offset)
-            ess = 1.0 / (w * w).sum(-1).clamp(min=1e-30)
-            low = ess < target  # too few effective samples: a larger lambda
-            lo, hi = torch.where(low, mid, lo), torch.where(low, hi, mid)
+        steps = torch.linspace(0.0, 1.0, ESS_GRID, dtype=cost.dtype, device=cost.device)
+        grid_offset = offset.unsqueeze(-2) if isinstance(offset, Tensor) else offset
+        for _ in range(ESS_ROUNDS):
+            grid = lo.unsqueeze(-1) + (hi - lo).unsqueeze(-1) * steps  # (..., G)
+            w = self.weights_at(cost.unsqueeze(-2), spread.unsqueeze(-1) * torch.exp(grid), grid_offset)
+            ess = 1.0 / (w * w).sum(-1).clamp(min=1e-30)  # (..., G)
+            above = (ess < target).sum(-1, keepdim=True).clamp(1, ESS_GRID - 1)  # first grid point reaching it
+            lo, hi = grid.gather(-1, above - 1).squeeze(-1), grid.gather(-1, above).squeeze(-1)
         return spread * torch.exp(0.5 * (lo + hi))
 
     def information(self, state: PlanState, samples: Samples) -> Tensor | float:
