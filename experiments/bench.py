@@ -3,6 +3,7 @@
     python experiments/bench.py                 # the whole grid (takes a while: every size compiles once)
     python experiments/bench.py --quick         # acrobot, K = 1024 and 4096, float32
     python experiments/bench.py --out bench.md  # also write the tables to a file
+    python experiments/bench.py --only family   # every controller's compiled command beside MPPI's
 
 Commands: for cart-pole and acrobot, K samples, T = 100 knots of 0.01 s with one model step per knot (Euler
 by default, ``--integrator rk4``), the swing-up cost of ``torch_mppi.costs.swingup_cost``, an absolute
@@ -251,6 +252,35 @@ def target_table(args) -> str:
     return "\n".join(rows)
 
 
+def family_table(args) -> str:
+    """Every variant's compiled command beside MPPI's (acrobot, float32, T = ``--horizon``, one iteration each),
+    timed in turn in one process: milliseconds (medians) and the ratio to MPPI."""
+    from torch_mppi.controllers import CONTROLLERS
+    from torch_mppi.controllers.base import settings_of
+
+    names = [n for n in ("mppi", "predictive_sampling", "cem", "smooth_mppi", "log_mppi", "tsallis_mppi")
+             if n in CONTROLLERS]
+    model = Acrobot(dtype=torch.float32)
+    rows = ["| K | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for K in args.family_samples:
+        x, fns, compile_s = model.hanging() + 0.1, {}, {}
+        for name in names:
+            cls = CONTROLLERS[name]
+            own = {"lambda_": LAMBDA, "temperature": "absolute"} if "lambda_" in settings_of(cls) else {}
+            ctrl = cls(model, swingup_cost(model), GaussianNoise(1, std=3.0), num_samples=K, horizon=args.horizon,
+                       dt=DT, integrator=args.integrator, compile=True, **own)
+            compile_s[name] = first_call(lambda c=ctrl: c.command(x))
+            if not ctrl.compiled:
+                raise SystemExit(f"{name} did not compile")
+            fns[name] = lambda c=ctrl: c.command(x)
+        t = interleaved(fns, args.rounds, 5)
+        cells = [f"{1e3 * t[n]:.3f} ms ({t[n] / t['mppi']:.2f}x)" for n in names]
+        rows.append(f"| {K} | " + " | ".join(cells) + " |")
+        print(rows[-1], flush=True)
+    return ("Compiled command of each controller, acrobot float32, median ms and the ratio to MPPI's "
+            "(one iteration per command):\n\n" + "\n".join(rows))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="acrobot, K in {1024, 4096}, float32")
@@ -264,9 +294,15 @@ def main() -> None:
     parser.add_argument("--batch-duration", type=float, default=1.0, help="seconds of each batched episode")
     parser.add_argument("--sequential", type=int, default=8, help="episodes run one after another")
     parser.add_argument("--target-commands", type=int, default=1000, help="commands timed for the targets table")
-    parser.add_argument("--skip", nargs="*", default=[], choices=["commands", "targets", "episodes", "fresh"])
+    parser.add_argument("--skip", nargs="*", default=[],
+                        choices=["commands", "targets", "episodes", "fresh", "family"])
+    parser.add_argument("--only", choices=["commands", "targets", "episodes", "fresh", "family"],
+                        help="run this table alone")
+    parser.add_argument("--family-samples", nargs="+", type=int, default=[4096], help="K of the controllers table")
     parser.add_argument("--out", type=Path, help="also write the tables (Markdown) here")
     args = parser.parse_args()
+    if args.only:
+        args.skip = [t for t in ("commands", "targets", "episodes", "fresh", "family") if t != args.only]
     if args.quick:
         args.systems, args.samples, args.dtypes = ["acrobot"], [1024, 4096], ["float32"]
     args.dtypes = [getattr(torch, d) for d in args.dtypes]
@@ -288,6 +324,8 @@ def main() -> None:
     if "fresh" not in args.skip:
         parts.append(fresh_process_table(args))
         print(parts[-1], flush=True)
+    if "family" not in args.skip:
+        parts.append(family_table(args))
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     parts.append(f"Peak resident memory of this benchmark process: {rss:.0f} MB.")
     text = "\n\n".join(parts) + "\n"

@@ -259,3 +259,24 @@ def test_every_variant_runs_batched_over_episodes(cls):
     single = cls(model, swingup_cost(model), GaussianNoise(1, std=10.0, dtype=F64), num_samples=64, horizon=5,
                  dt=0.05, control_dt=0.01, iterations=2, noise_decay=0.5)
     assert single.command(x[0])[0].shape == (1,)
+
+
+def test_the_worked_example_of_the_docs_runs_eagerly_and_compiled_alike():
+    text = (REPO / "docs" / "controllers.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    namespace: dict = {}
+    exec(compile(code, "docs/controllers.md", "exec"), namespace)  # noqa: S102
+    try:
+        cls = CONTROLLERS["greedy_mppi"]
+        model = CartPole(dtype=F64)
+        a, b = (cls(model, swingup_cost(model), GaussianNoise(1, std=10.0, dtype=F64), num_samples=32, horizon=4,
+                    integrator="euler", step=0.3, compile=c) for c in (False, True))
+        x = model.hanging()
+        for _ in range(3):
+            ua, ia = a.command(x)
+            ub, ib = b.command(x)
+            torch.testing.assert_close(ua, ub, rtol=1e-9, atol=1e-9)
+            torch.testing.assert_close(a.state.best_cost, b.state.best_cost, rtol=1e-9, atol=1e-9)
+        assert b.compiled and float(ia.best_cost) == float(a.state.best_cost)
+    finally:
+        CONTROLLERS.pop("greedy_mppi", None)
