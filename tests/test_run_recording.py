@@ -111,3 +111,19 @@ def test_planar_arm_reaches_the_target_of_its_config(tmp_path):
                             "threads=1", "recording.enabled=false"), tmp_path / "moved")
     assert moved["min_distance"] < 0.03  # another target from the command line
     assert torch.isfinite(torch.tensor(moved["final_state"])).all()
+
+
+@pytest.mark.parametrize("name", ["mppi", "predictive_sampling", "cem", "smooth_mppi", "log_mppi", "tsallis_mppi",
+                                  "system_noise_mppi"])
+def test_every_controller_runs_records_and_reports_from_the_app(tmp_path, name):
+    from torch_mppi.report import main as report_main
+
+    cfg = compose_cfg("system=cartpole", f"controller={name}", "noise=colored", "controller.interpolation=cubic",
+                      *TINY)
+    metrics = run(cfg, tmp_path / "run")
+    assert metrics["status"] == "ok" and metrics["compiled"] is False
+    steps, _ = rows(tmp_path / "run" / "recording.rrd")
+    assert steps["/world/rollouts"] == list(range(10)) and steps["/series/sampler/ess"] == list(range(10))
+    saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert saved["status"] == "ok" and "diag_ess" in __import__("numpy").load(tmp_path / "run" / "episode.npz")
+    assert report_main([str(tmp_path)]) == 0
