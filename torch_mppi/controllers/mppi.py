@@ -101,7 +101,8 @@ class MPPI(SamplingController):
         """Normalised weights ``(..., K)`` (0 for non-finite samples); ``offset (..., K)`` is added to the
         log-weights (the information term, which does not scale with lambda)."""
         finite = torch.isfinite(cost)
-        safe = torch.where(finite, cost, torch.zeros_like(cost))
+        lowest = torch.where(finite, cost, torch.full_like(cost, math.inf)).amin(-1, keepdim=True)
+        safe = torch.where(finite, cost, torch.where(torch.isfinite(lowest), lowest, torch.zeros_like(lowest)))
         logits = torch.where(finite, self.log_weights(safe, lam) + offset, torch.full_like(cost, -math.inf))
         any_finite = finite.any(-1, keepdim=True)
         logits = torch.where(any_finite, logits, torch.zeros_like(logits))

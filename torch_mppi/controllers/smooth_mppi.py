@@ -58,10 +58,12 @@ class SmoothMPPI(MPPI):
         return (knots - before) / self.dt
 
     def perturb(self, state: SmoothState, drawn: Tensor, scale: Tensor) -> Tensor:
-        rates = self.rates(state.last, state.plan).unsqueeze(-3)  # (..., 1, N, nu)
-        rates = rates + self.perturbations(drawn, state.plan.shape[:-2], scale) / self.dt
-        if self.rate_max is not None:
-            rates = rates.clamp(-self.rate_max, self.rate_max)
+        batch = state.plan.shape[:-2]
+        change = self.noise.transform(self.noise_shape(batch), drawn) * scale  # (N, ..., K, nu): dt * rate noise
+        if self.rate_max is None:  # u_{-1} + dt cumsum(r + eps / dt) = plan + cumsum(eps): summed along the horizon
+            return state.plan.unsqueeze(-3) + change.cumsum(0).movedim(0, -2)
+        rates = self.rates(state.last, state.plan).unsqueeze(-3) + change.movedim(0, -2) / self.dt
+        rates = rates.clamp(-self.rate_max, self.rate_max)
         return state.last.unsqueeze(-2).unsqueeze(-3) + self.dt * rates.cumsum(-2)
 
     def update(self, state: SmoothState, samples: Samples) -> tuple[SmoothState, dict[str, Tensor]]:
@@ -71,8 +73,8 @@ class SmoothMPPI(MPPI):
         total = samples.cost + smoothness  # (inf stays inf)
         info = 0.0
         if self.information_cost:  # in rate space: Sigma_r = Sigma / dt^2
-            rate_eps = rates - self.rates(state.last, state.plan).unsqueeze(-3)
             plan_rates = self.rates(state.last, state.plan)
+            rate_eps = rates - plan_rates.unsqueeze(-3)
             info = torch.einsum("...nu,uv,...knv->...k", plan_rates, self.noise.precision * self.dt**2, rate_eps)
         offset = -info if isinstance(info, Tensor) else 0.0
         lam = self.temperature_of(total, offset)
