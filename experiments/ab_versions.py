@@ -43,11 +43,15 @@ def make(tm, acrobot, K: int, stage: str):
         return lambda: ctrl.command(x)
     graphs = ctrl.engine._graphs
     if stage == "advance":
-        graph = next(g for name, g in graphs.items() if isinstance(name, tuple) and name[0] == "advance")
+        graph = next(g for name, g in graphs.items() if isinstance(name, tuple) and name[0] in ("advance", "rollout"))
         state, controls = torch.zeros(model.nx + 1, K), torch.randn(10, 1, K)
         return lambda: graph(state, controls)
     if stage == "sample":
-        graph, plan, drawn = graphs["sample"], ctrl.plan.clone(), ctrl.draw(ctrl.plan)
+        graph, plan = graphs["sample"], ctrl.plan.clone()
+        if hasattr(ctrl, "state"):  # controllers on explicit state: (x, drawn, scale, *state)
+            drawn, scale = ctrl.draw(()), torch.tensor(1.0)
+            return lambda: graph(x, drawn, scale, plan)
+        drawn = ctrl.draw(ctrl.plan)
         return lambda: graph(x, plan, drawn)
     raise SystemExit(f"--stage {stage!r}: command, sample or advance")
 

@@ -1,8 +1,10 @@
-"""The command of a :class:`~torch_mppi.controllers.SamplingController`, eager or compiled by TorchInductor.
+"""The compiled command of a :class:`~torch_mppi.controllers.SamplingController` (``compile=True``).
 
-A command runs the controller's three stages, ``sample`` -> ``advance`` -> ``finish``. Compiled, each stage is
-traced to a graph of ATen operations (``make_fx``) and compiled by TorchInductor (``torch._inductor.compile``,
-the compiler behind ``torch.compile``) into fused C++ kernels (Triton on a GPU, not tried yet):
+A command runs the controller's stages, ``sample_stage`` -> ``rollout_stage`` -> ``finish_stage``, once per
+iteration. :class:`CompiledEngine` wraps a controller from outside: each stage is traced to a graph of ATen
+operations (``make_fx``) and compiled by TorchInductor (``torch._inductor.compile``, the compiler behind
+``torch.compile``) into fused C++ kernels (Triton on a GPU, not tried yet). The controller's state (its plan
+and whatever the variant adapts) goes in and comes out of the graphs as tensors, so nothing is frozen in them:
 
 - the rollout is compiled in *chunks* of a few model steps, one graph reused along the horizon (so the
   compile time does not grow with the horizon, and there is no graph per step);
