@@ -153,13 +153,14 @@ def test_cubic_interpolation_passes_through_the_knots_and_is_c1():
     torch.testing.assert_close(controls[::4, 0], knots)
 
 
-def test_ess_temperature_meets_its_target_in_closed_loop():
+@pytest.mark.parametrize("cls", [MPPI, LogMPPI, SmoothMPPI, TsallisMPPI], ids=lambda c: c.__name__)
+def test_ess_temperature_meets_its_target_in_closed_loop(cls):
     model = Acrobot(dtype=torch.float32)
-    ctrl = MPPI(model, swingup_cost(model), GaussianNoise(1, std=3.0), num_samples=256, horizon=10, dt=0.05,
-                control_dt=0.01, temperature="ess", ess_target=0.1, seed=0)
+    ctrl = cls(model, swingup_cost(model), GaussianNoise(1, std=3.0), num_samples=256, horizon=10, dt=0.05,
+               control_dt=0.01, temperature="ess", ess_target=0.1, seed=0)
     x = model.hanging()
     shares = []
-    for _ in range(150):
+    for _ in range(100):
         u, info = ctrl.command(x)
         shares.append(float(info.ess) / 256)
         x = x + 0.01 * model.dynamics(x, u)

@@ -16,8 +16,9 @@ from torch import Tensor
 from torch_mppi import _checks
 from torch_mppi.controllers.base import PlanState, Samples, SamplingController
 
-ESS_ROUNDS, ESS_GRID = 3, 16  # temperature="ess": rounds of a 16-point bracketing grid on log(lambda): a
-# resolution of 24 / 15^3 = 0.007 in log(lambda), as 12 halvings
+ESS_ROUNDS, ESS_GRID = 5, 16  # temperature="ess": rounds of a 16-point bracketing grid on log(lambda): a
+# resolution of 24 / 15^5 = 3e-5 in log(lambda), as 20 halvings (Tsallis weights can need it: a cluster of
+# samples at one cost enters the ESS together)
 ESS_LOG_RANGE = (-12.0, 12.0)  # log(lambda / spread) searched, spread = median - min of the costs
 
 
