@@ -1,23 +1,32 @@
-# Two entry points for a fresh machine (see README.md). Both create ./.venv if missing.
+# Entry points for a fresh machine (see README.md). They create ./.venv when missing and install the project
+# into it once: again only when pyproject.toml changes (the stamp file .venv/.installed).
 PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+FAST := not slow and not compile and not cli
 
-.PHONY: setup run test lint
+.PHONY: setup run test test-fast lint
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	# CPU build of torch where no NVIDIA GPU is present (a plain `torch` pulls the multi-GB CUDA build)
 	if ! command -v nvidia-smi >/dev/null 2>&1; then $(BIN)/pip install -q "torch==2.13.0"; fi
 
-setup: $(BIN)/python
+$(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install -q -e ".[test,dev]"
+	touch $(STAMP)
 
-run: setup
+setup: $(STAMP)
+
+run: $(STAMP)
 	$(BIN)/python -m torch_mppi.run $(ARGS)
 
-test: setup
+test: $(STAMP)
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
-lint: setup
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "$(FAST)" $(PYTEST_ARGS)
+
+lint: $(STAMP)
 	$(BIN)/ruff check torch_mppi tests experiments

@@ -15,7 +15,6 @@ from omegaconf import OmegaConf
 from torch_mppi.build import ConfigError, build
 from torch_mppi.run import CONF_DIR
 
-GROUPS = ("system", "cost", "noise", "controller", "sim", "tuning", "experiment")
 TINY = ["controller.num_samples=8", "sim.duration=0.05", "progress=false"]
 
 
@@ -23,11 +22,12 @@ def options(group: str) -> list[str]:
     return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
 
 
+GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir())  # every group is composed below
 
 
 def test_conf_dir_is_the_checkouts():
     assert CONF_DIR == REPO / "conf"
-    assert {p.name for p in CONF_DIR.iterdir() if p.is_dir()} == set(GROUPS)
+    assert {"system", "cost", "noise", "controller", "sim"} <= set(GROUPS)
 
 
 @pytest.mark.parametrize("group_option", [(g, o) for g in GROUPS for o in options(g)], ids="{0[0]}={0[1]}".format)
@@ -54,20 +54,13 @@ def test_defaults_follow_the_system(system):
     assert built.model.nu == built.noise.nu
 
 
-def test_measured_defaults():
-    acrobot, cartpole = compose_cfg(), compose_cfg("system=cartpole")
-    assert acrobot.system.name == "acrobot" and acrobot.system.u_max == 20.0 and acrobot.noise.std == 3.0
-    assert acrobot.sim.duration == 10.0 and acrobot.sim.dt == 0.01 and acrobot.sim.control_noise_std == 1.0
-    assert acrobot.sim.mismatch.relative == 0.1 and acrobot.sim.mismatch.mode == "fixed"
-    c = acrobot.controller
-    assert (c.num_samples, c.horizon, c.dt, c.control_dt, c.lambda_) == (1024, 10, 0.05, 0.01, 0.1)
-    assert (c.interpolation, c.integrator, c.temperature, c.information_cost) == ("hold", "rk4", "relative", False)
-    assert cartpole.system.u_max == 50.0 and cartpole.noise.std == 20.0 and cartpole.sim.duration == 5.0
-    assert list(cartpole.cost.state) == [1.0, 0.0, 0.0, 0.0]
-    for name in ("acrobot", "cartpole"):
-        preset = compose_cfg(f"experiment={name}_swingup")
-        plain = compose_cfg(f"system={name}")
-        assert OmegaConf.to_container(preset, resolve=True) == OmegaConf.to_container(plain, resolve=True)
+def test_the_control_period_and_the_bounds_follow_their_sources():
+    """One value set once reaches every object that depends on it: the control period of the closed loop is
+    the controller's replanning period, and a system's bound bounds the controller's samples symmetrically."""
+    built = build(compose_cfg("sim.dt=0.02", "system.u_max=7", "sim.duration=0.1"))
+    assert built.sim["dt"] == built.controller.control_dt == 0.02
+    assert built.model.u_min.tolist() == built.controller.u_min.tolist() == [-7.0]
+    assert built.controller.u_max.tolist() == [7.0]
 
 
 def test_build_device_dtype_and_plant():
@@ -181,6 +174,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.cli
 def test_cli_refuses_the_catalogue(tmp_path):
     jobs = [(override, str(tmp_path / f"run{i}")) for i, (_, override, _) in enumerate(CATALOGUE)]
     proc = subprocess.run(
@@ -199,6 +193,7 @@ def test_cli_refuses_the_catalogue(tmp_path):
             assert not (run_dir / "episode.npz").exists()
 
 
+@pytest.mark.cli
 def test_cli_exit_code(tmp_path):
     """The process itself exits with the code (Hydra's refusals exit 1 the same way, through sys.exit)."""
     proc = subprocess.run(

@@ -4,6 +4,7 @@ import math
 import subprocess
 import sys
 
+import pytest
 import torch
 
 from torch_mppi.fastmath import log, register_lowering, sin_cos
@@ -31,6 +32,7 @@ def test_tensor_form_is_accurate_to_float32():
     assert max(worst_errors(sin_cos, angles(4000.0))) < 2e-7
 
 
+@pytest.mark.compile
 def test_fused_operator_compiles_to_the_polynomial():
     assert register_lowering()
     x = angles(40.0)
@@ -55,6 +57,7 @@ def test_components_use_the_polynomial_only_in_float32_cpu_code_traced_for_compi
         assert torch.equal(sin_and_cos(x64)[1], torch.cos(x64))  # float64: torch.cos
 
 
+@pytest.mark.compile
 def test_dtype_rules_patch_is_undone_after_compiling():
     from torch._inductor.dtype_propagation import DtypePropagationOpsHandler
 
@@ -71,6 +74,7 @@ def uniforms() -> torch.Tensor:
     return torch.cat((bits.to(torch.float32) * 2.0**-24 + 2.0**-25, special))
 
 
+@pytest.mark.compile
 def test_log_is_accurate_to_float32_eagerly_and_compiled():
     x = uniforms()
     exact = x.double().log()
@@ -83,6 +87,7 @@ def test_log_is_accurate_to_float32_eagerly_and_compiled():
         assert torch.equal(fast_log(x.double()), torch.log(x.double()))  # float64: torch.log
 
 
+@pytest.mark.cli
 def test_without_custom_operators_the_fused_forms_are_the_torch_functions():
     """torch < 2.4 has no ``torch.library.custom_op``: importing still works and ``fused=True`` is torch's."""
     code = (

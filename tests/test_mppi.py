@@ -66,6 +66,7 @@ def lqr_problem():
     return system, cost, Q, Qf
 
 
+@pytest.mark.slow
 def test_mppi_first_control_approaches_finite_horizon_lqr():
     """Sampling from N(0, Sigma) and weighting by exp(-S / lambda) has, for a linear system and a quadratic
     state cost, the mean of the tilted Gaussian: the minimiser of S + lambda/2 sum u^T Sigma^-1 u, i.e. the
@@ -179,7 +180,9 @@ def test_all_non_finite_keeps_the_previous_plan():
     ctrl.reset(plan=plan)
     u, info = ctrl.command(model.hanging())
     assert float(u) == 0.25 and int(info.kept_plan) == 1 and ctrl.kept_plan_count == 1
-    assert torch.isfinite(torch.stack([info.free_energy, info.ess])).all() or int(info.nonfinite) == 32
+    assert torch.isfinite(u).all()
+    assert int(info.nonfinite) == 32 and float(info.ess) == 0.0  # every sample dropped: none carries weight
+    assert not math.isfinite(float(info.min_cost))
     u, info = ctrl.command(model.hanging())
     assert torch.isfinite(u).all() and ctrl.kept_plan_count == 2
 

@@ -61,6 +61,7 @@ def test_run_is_deterministic(tmp_path):
             np.testing.assert_array_equal(a[key], b[key])
 
 
+@pytest.mark.compile
 def test_compiled_run_reports_its_compile_time_and_follows_the_eager_run(tmp_path):
     """controller.compile=true: the command (and the plant's step) compiled, the time it took in metrics.json
     and the summary line, left out of the command times; the episode is the eager one up to float32 rounding."""
@@ -102,6 +103,7 @@ def test_an_episode_that_raises_keeps_what_it_recorded(tmp_path):
     assert json.loads((tmp_path / "manifest.json").read_text())["status"] == "error"
 
 
+@pytest.mark.cli
 def test_cli_single_run(tmp_path):
     out = tmp_path / "run"
     proc = cli("system=acrobot", *TINY[:2], "progress=true", f"hydra.run.dir={out}", cwd=tmp_path)
@@ -118,6 +120,8 @@ def test_cli_single_run(tmp_path):
     assert metrics["summary"] == proc.stdout.strip()
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_multirun_joblib_and_report(tmp_path):
     sweep = tmp_path / "sweep"
     proc = cli(
@@ -140,6 +144,8 @@ def test_multirun_joblib_and_report(tmp_path):
     assert (sweep / "report.csv").read_text().count("\n") == 5
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_multirun_failing_job_keeps_the_others(tmp_path):
     sweep = tmp_path / "sweep"
     proc = cli("-m", "controller.lambda_=-1,1", *TINY, f"hydra.sweep.dir={sweep}", cwd=tmp_path)
@@ -156,6 +162,8 @@ def test_multirun_failing_job_keeps_the_others(tmp_path):
     assert (sweep / "report.md").is_file() and (sweep / "report_controller.lambda_.png").is_file()
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_multirun_submitit_local(tmp_path):
     sweep = tmp_path / "sweep"
     proc = cli(

@@ -99,6 +99,7 @@ def test_recording_and_reach_values_are_refused_before_any_rollout(override, key
         build(compose_cfg(*override.split(), *TINY))
 
 
+@pytest.mark.slow
 def test_planar_arm_reaches_the_target_of_its_config(tmp_path):
     cfg = compose_cfg("system=planar_arm", "progress=false", "threads=1")
     assert list(cfg.cost.target) == [0.3, 0.8] and cfg.cost.name == "reach"

@@ -15,6 +15,7 @@ def swingup_controller(model, std, K=256, seed=0, state=None):
                 information_cost=False, seed=seed)
 
 
+@pytest.mark.slow
 def test_cartpole_swings_up_with_perturbations():
     model = CartPole(u_max=50.0)
     ctrl = swingup_controller(model, std=20.0, state=[1.0, 0.0, 0.0, 0.0])
@@ -25,6 +26,7 @@ def test_cartpole_swings_up_with_perturbations():
     assert float(ep.commands.abs().max()) <= 50.0
 
 
+@pytest.mark.slow
 def test_acrobot_swings_up_with_perturbations():
     model = Acrobot(u_max=20.0)
     ctrl = swingup_controller(model, std=3.0)

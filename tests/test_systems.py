@@ -62,6 +62,7 @@ def test_control_affine_form(system):
     torch.testing.assert_close(system.B(x), G)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("system", [CartPole(dtype=F64), Acrobot(dtype=F64), Pendulum(dtype=F64)])
 def test_rk4_conserves_energy_without_control(system):
     g = torch.Generator().manual_seed(3)
