@@ -186,19 +186,20 @@ def test_cli_refuses_the_catalogue(tmp_path):
     for (key, override, code), result in zip(CATALOGUE, results):
         assert result["code"] == code, (override, result)
         assert key in result["stderr"], (override, result["stderr"])
-        if code == 2:  # ours: exactly one line, and no episode was run
+        if code == 2:  # ours: exactly one line, and no run folder is left behind (nothing ran)
             assert result["stderr"].strip().count("\n") == 0 and result["stderr"].startswith("config error: ")
-            run_dir = tmp_path / f"run{CATALOGUE.index((key, override, code))}"
-            assert json.loads((run_dir / "metrics.json").read_text())["status"] == "config_error"
-            assert not (run_dir / "episode.npz").exists()
+            assert not (tmp_path / f"run{CATALOGUE.index((key, override, code))}").exists()
 
 
 @pytest.mark.cli
 def test_cli_exit_code(tmp_path):
-    """The process itself exits with the code (Hydra's refusals exit 1 the same way, through sys.exit)."""
+    """The process itself exits with the code (Hydra's refusals exit 1 the same way, through sys.exit), and
+    Hydra's default folder outputs/DATE/TIME is removed again, up to the working directory."""
+    (tmp_path / "keep.txt").write_text("mine")
     proc = subprocess.run(
-        [sys.executable, "-m", "torch_mppi.run", "controller.horizon=0", f"hydra.run.dir={tmp_path / 'run'}"],
+        [sys.executable, "-m", "torch_mppi.run", "controller.horizon=0"],
         capture_output=True, text=True, env=env(), cwd=tmp_path, timeout=120,
     )  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr == "config error: controller.horizon=0 is not accepted: it must be an integer >= 1\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]

@@ -50,6 +50,16 @@ def read(path):
     return rows, static, views
 
 
+def eye_position(path):
+    """The default camera position of the recording's 3D view (from its blueprint)."""
+    reader = RrdReader(path)
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        if "EyeControls3D:position" in batch.schema.names:
+            return np.array(batch.column("EyeControls3D:position").to_pylist()[0][0])
+    return None
+
+
 def controller(model, cost, std, samples=64):
     return MPPI(model, cost, GaussianNoise(model.nu, std=std), num_samples=samples, horizon=10, dt=0.05,
                 control_dt=0.01, lambda_=0.1, information_cost=False, keep_states=True, seed=0)
@@ -99,6 +109,10 @@ def test_acrobot_recording_has_every_entity_one_row_per_step_and_the_blueprint(t
     # static geometry from the URDF, and the blueprint: the 3D view beside the time series
     assert "/world/robot/link1/visual_1" in static and "/world" in static
     assert views["world"] == "3D"
+    # the camera faces the plane of motion from the front and frames the 2 m reach (the upright is in view)
+    eye = eye_position(path)
+    assert eye[1] < 0 and abs(eye[0]) < 1e-6 and -eye[1] >= 3 * 2.0
+    assert "/world/workspace" in static
     assert {views[o] for o in ("series/state", "series/control", "series/cost", "series/sampler/ess")} == {
         "TimeSeries"}
 
@@ -189,3 +203,11 @@ def test_weight_colors_run_from_dark_blue_to_yellow():
     c = weight_colors(np.array([0.0, 0.5, 1.0, math.nan]))
     assert c.dtype == np.uint8 and c.shape == (4, 3)
     assert tuple(c[0]) == (68, 1, 84) and tuple(c[2]) == (253, 231, 37) and tuple(c[3]) == (68, 1, 84)
+
+
+def test_the_view_frames_the_reach_of_each_system():
+    from torch_mppi.kinematics import Kinematics
+    from torch_mppi.recording import reach
+
+    for system, radius in ((Acrobot(), 2.0), (CartPole(), 1.0), (PlanarArm(), 1.2)):
+        assert reach(Kinematics.of(system)) == pytest.approx(radius, rel=1e-6)

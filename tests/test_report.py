@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
-from torch_mppi.report import by_value, collect, main, report, swept_keys
+from torch_mppi.report import by_value, collect, main, report, success_bars, swept_keys
 
 SWEEP = ["controller.lambda_=0.1,1", "sim.seed=range(2)", "controller.num_samples=32"]
 
@@ -64,6 +64,25 @@ def test_by_value(sweep):
     assert (large["finished"], large["failed"]) == (0, 2) and math.isnan(large["success_rate"])
     seed0, _ = by_value(rows, "sim.seed")
     assert (seed0["jobs"], seed0["finished"], seed0["success_rate"]) == (2, 1, 1.0)
+
+
+def test_success_bars_show_zero_and_all_failed(sweep):
+    rows, _ = collect(sweep)
+    assert success_bars(by_value(rows, "controller.lambda_")) == [(0.5, "50% (1/2)"), (0.0, "0: all failed")]
+    assert success_bars(by_value(rows, "sim.seed")) == [(1.0, "100% (1/1)"), (0.0, "0% (0/1)")]
+
+
+def test_a_sweep_where_every_job_failed_still_plots(tmp_path):
+    sweep = tmp_path / "multirun"
+    sweep.mkdir()
+    OmegaConf.save(OmegaConf.create({"hydra": {"overrides": {"task": ["sim.seed=0,1"]}}}), sweep / "multirun.yaml")
+    refused = {"status": "config_error", "error": "config error: x", "success": False}
+    for num in range(2):
+        make_job(sweep, num, [f"sim.seed={num}"], refused)
+    result = report(sweep)
+    assert [p.name for p in result["plots"]] == ["report_sim.seed.png"]
+    assert "2 jobs: 0 finished, 0 succeeded, 2 failed." in result["markdown"].read_text()
+    assert success_bars(by_value(result["rows"], "sim.seed")) == [(0.0, "0: all failed")] * 2
 
 
 def test_report_writes_tables_and_plots(sweep, tmp_path):

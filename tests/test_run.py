@@ -35,6 +35,11 @@ def cli(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProc
     )  # fmt: skip
 
 
+def jobs_lines(stdout: str) -> list[str]:
+    """The jobs' own lines of a sweep's output (Hydra's launcher logs its own, ``[DATE TIME][HYDRA] ...``)."""
+    return [line for line in stdout.splitlines() if not re.match(r"\[\d{4}-\d\d-\d\d ", line)]
+
+
 def test_run_writes_every_output(tmp_path):
     metrics = run(compose_cfg("system=cartpole", *TINY), tmp_path, overrides=["sim.seed=0"], swept=["sim.seed"])
     assert METRIC_KEYS <= set(metrics) and metrics["status"] == "ok"
@@ -108,8 +113,8 @@ def test_cli_single_run(tmp_path):
     out = tmp_path / "run"
     proc = cli("system=acrobot", *TINY[:2], "progress=true", f"hydra.run.dir={out}", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert re.fullmatch(
-        r"acrobot: failure, not upright at the end, [\d.]+ ms/step, [\d.e+-]+x real time\n", proc.stdout
+    assert re.fullmatch(  # the summary line ends with the run's folder
+        r"acrobot: failure, not upright at the end, [\d.]+ ms/step, [\d.e+-]+x real time -> run\n", proc.stdout
     )
     assert "acrobot: 100%" in proc.stderr  # the progress bar
     for name in (".hydra/config.yaml", ".hydra/overrides.yaml", "metrics.json", "episode.npz", "manifest.json"):
@@ -117,7 +122,9 @@ def test_cli_single_run(tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert METRIC_KEYS <= set(metrics) and metrics["overrides"]["system"] == "acrobot"
     assert metrics["override_dirname"] == "controller.num_samples=16,progress=true,sim.duration=0.1,system=acrobot"
-    assert metrics["summary"] == proc.stdout.strip()
+    assert proc.stdout == f"{metrics['summary']} -> run\n"
+    log = (out / "run.log").read_text()  # the run's log, not an empty file
+    assert f"run folder {out}" in log and metrics["summary"] in log and "100%" not in log
 
 
 @pytest.mark.slow
@@ -129,6 +136,10 @@ def test_multirun_joblib_and_report(tmp_path):
         *TINY, f"hydra.sweep.dir={sweep}", cwd=tmp_path, timeout=180,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
+    assert "%|" not in proc.stderr  # parallel jobs draw no progress bars over each other
+    lines = sorted(jobs_lines(proc.stdout))  # one line per job, at its end, saying which job and where
+    assert len(lines) == 4 and lines[0].startswith("[controller.lambda_=0.1 sim.seed=0] acrobot: ")
+    assert {line.rsplit(" -> ", 1)[1] for line in lines} == {f"sweep/{job}" for job in range(4)}
     seen = set()
     for job in range(4):
         metrics = json.loads((sweep / str(job) / "metrics.json").read_text())
@@ -149,8 +160,11 @@ def test_multirun_joblib_and_report(tmp_path):
 def test_multirun_failing_job_keeps_the_others(tmp_path):
     sweep = tmp_path / "sweep"
     proc = cli("-m", "controller.lambda_=-1,1", *TINY, f"hydra.sweep.dir={sweep}", cwd=tmp_path)
-    assert proc.returncode != 0
-    assert "config error: controller.lambda_=-1.0" in proc.stderr
+    assert proc.returncode == 1
+    assert "[controller.lambda_=-1] config error: controller.lambda_=-1.0 is not accepted" in proc.stderr
+    assert "Traceback" not in proc.stderr and proc.stderr.count("config error") == 1
+    (line,) = jobs_lines(proc.stdout)
+    assert line.startswith("[controller.lambda_=1] acrobot: ") and line.endswith(" -> sweep/1")
     assert json.loads((sweep / "0" / "metrics.json").read_text())["status"] == "config_error"
     assert json.loads((sweep / "1" / "metrics.json").read_text())["status"] == "ok"
     proc = subprocess.run(

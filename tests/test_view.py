@@ -40,3 +40,37 @@ def test_viewer_command_binds_to_loopback(tmp_path, capsys):
     assert "recording.rrd --bind 127.0.0.1" in out
     with pytest.raises(SystemExit):
         view.main([str(tmp_path / "missing"), "--dry-run"])
+
+
+def test_display_check_follows_the_environment():
+    assert not view.has_display({}, "linux")
+    assert view.has_display({"DISPLAY": ":0"}, "linux") and view.has_display({"WAYLAND_DISPLAY": "wayland-0"}, "linux")
+    assert view.has_display({}, "darwin") and view.has_display({}, "win32")
+
+
+def test_without_a_display_it_says_to_use_web_and_which_ports(tmp_path, monkeypatch, capsys):
+    (tmp_path / "recording.rrd").write_bytes(b"")
+    monkeypatch.setattr(view, "has_display", lambda: False)
+    monkeypatch.setattr(view.os, "execv", lambda *a: pytest.fail("the viewer must not start"))
+    assert view.main([str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--web" in err and "9090" in err and "9876" in err and "ssh -L" in err
+
+
+def test_the_viewer_replaces_this_process(tmp_path, monkeypatch):
+    """exec, not a child: a signal to ``python -m torch_mppi.view`` reaches the viewer, nothing is orphaned."""
+    (tmp_path / "recording.rrd").write_bytes(b"")
+
+    class Exec(Exception):  # os.execv never returns: stand in for it
+        pass
+
+    def execv(path, args):
+        raise Exec(path, args)
+
+    monkeypatch.setattr(view.os, "execv", execv)
+    monkeypatch.setattr(view.os, "name", "posix")
+    monkeypatch.setattr(view.subprocess, "call", lambda *a, **k: pytest.fail("no child process"))
+    with pytest.raises(Exec) as replaced:
+        view.main([str(tmp_path), "--web"])
+    path, args = replaced.value.args
+    assert path == args[0] and args[0].endswith("rerun") and "--web-viewer" in args

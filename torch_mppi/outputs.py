@@ -1,4 +1,5 @@
-"""What a run leaves in its folder: ``metrics.json``, ``episode.npz``, ``manifest.json``, and the summary line.
+"""What a run leaves in its folder (``metrics.json``, ``episode.npz``, ``manifest.json``) and what it shows
+while it runs (the progress bar) and at its end (the summary line).
 
 Files are written whole or not at all (a temporary file renamed into place), so a run killed midway never
 leaves a truncated ``metrics.json``. Non-finite floats are written as ``null`` (strict JSON).
@@ -13,6 +14,8 @@ import platform
 import socket
 import subprocess
 import sys
+import threading
+import time
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
@@ -21,6 +24,7 @@ from typing import Any
 import numpy as np
 import torch
 from torch import Tensor
+from tqdm import tqdm
 
 import torch_mppi
 from torch_mppi.controllers.base import Diagnostics, SamplingController
@@ -183,6 +187,53 @@ class Tape:
             arrays["costs"] = torch.stack(self.costs, dim=-1)
             arrays.update({f"diag_{k}": torch.stack(v, dim=-1) for k, v in self.diagnostics.items()})
         return {k: v.detach().cpu().numpy() for k, v in arrays.items()}
+
+
+# -- progress ---------------------------------------------------------------------------------------
+COMPILING = "compiling (about 15-25 s the first time, cached afterwards)"
+
+
+class Progress:
+    """The progress bar of a run, as ``simulate``'s ``progress(step, total)`` callback.
+
+    When the first command compiles (``compiles=True``), the bar first shows a compiling phase with its own
+    timer (refreshed from a thread while the command compiles); once the first step is done the bar starts
+    again, so that its rate and ETA are those of the compiled steps. ``enabled=False`` shows nothing.
+    """
+
+    def __init__(self, total: int, name: str, enabled: bool = True, compiles: bool = False, file=None) -> None:
+        self.name, self.total = name, total
+        self.compiling = compiles and enabled
+        self.bar = tqdm(total=total, desc=f"{name}: {COMPILING}" if self.compiling else name, unit="step",
+                        disable=not enabled, file=file or sys.stderr, mininterval=0.5, dynamic_ncols=True)  # fmt: skip
+        self._stop = threading.Event()
+        self._ticker: threading.Thread | None = None
+        self._started = time.perf_counter()
+        if self.compiling:
+            self._ticker = threading.Thread(target=self._tick, name="progress-compiling", daemon=True)
+            self._ticker.start()
+
+    def _tick(self) -> None:
+        while not self._stop.wait(0.5):
+            self.bar.refresh()
+
+    def _end_compiling(self) -> None:
+        self._stop.set()
+        if self._ticker is not None:
+            self._ticker.join()
+        self.compiling = False
+
+    def __call__(self, step: int, total: int) -> None:
+        if self.compiling:  # the first step compiled: the bar restarts with its own timer and ETA
+            self._end_compiling()
+            seconds = time.perf_counter() - self._started
+            self.bar.set_description(f"{self.name} (compiled in {seconds:.1f} s)", refresh=False)
+            self.bar.reset(total=total)
+        self.bar.update(step - self.bar.n)
+
+    def close(self) -> None:
+        self._end_compiling()
+        self.bar.close()
 
 
 # -- summary ----------------------------------------------------------------------------------------

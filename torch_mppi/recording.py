@@ -7,7 +7,8 @@ step k) and ``time`` (duration, the simulated time k dt). The row of step k show
 step: the state x_k the controller saw (the sampled rollouts start there), the command u_k, the running cost
 ``q(x_{k+1}, u_k)`` and the sampler's diagnostics.
 
-Entities (world: the plane point ``(x, y)`` drawn at ``(x, 0, y)``, z up, as in ``shared/conventions.md``):
+Entities (world: the plane point ``(x, y)`` of the systems' conventions, x right and y up, drawn at
+``(x, 0, y)`` with z up):
 
 - ``world/robot/<link>``: the links' poses from forward kinematics of the system's URDF, with the URDF's
   box / cylinder / sphere visuals logged once under ``world/robot/<link>/visual_<i>``;
@@ -17,11 +18,14 @@ Entities (world: the plane point ``(x, y)`` drawn at ``(x, 0, y)``, z up, as in 
   subsampled in time to at most ``max_points`` points each;
 - ``world/plan``: the tip path of the updated (nominal) plan, in white (see ``plan`` of :class:`Recorder`);
 - ``world/target``: a target point, if given;
+- ``world/workspace``: the circle the chain can reach around its base (static, faint);
 - ``series/state/<name>``, ``series/control/<name>``, ``series/cost/running``, ``series/sampler/ess``,
   ``series/sampler/free_energy``, ``series/sampler/clamped``, ``series/timing/compute_ms``.
 
-A default blueprint (the 3D view beside the time series) is stored in the file. With a leading batch of
-episodes, episode 0 is recorded (the first index of every batch dimension).
+A default blueprint is stored in the file: the 3D view beside the time series, its camera looking at the
+plane of motion from the front (from -y) at a distance that frames the whole workspace, so that the upright
+is in view from the first step. With a leading batch of episodes, episode 0 is recorded (the first index of
+every batch dimension).
 """
 
 from __future__ import annotations
@@ -55,8 +59,22 @@ def weight_colors(s: np.ndarray) -> np.ndarray:
     return rgb.round().astype(np.uint8)
 
 
-def default_blueprint() -> rrb.Blueprint:
-    """The 3D view of the system beside the time series (state, control, cost, sampler, timing)."""
+FRAMING = 3.2  # camera distance in workspace radii: the circle of the reach fits in the 3D view with a margin
+
+
+def reach(kinematics: Kinematics) -> float:
+    """The radius of the workspace around the base: the farthest link origin (or tip) in the zero pose, where
+    the chains here lie straight (at least 0.5 m)."""
+    links = [*dict.fromkeys(v.link for v in kinematics.visuals()), kinematics.end_link]
+    with torch.no_grad():
+        q = torch.zeros(kinematics.n_joints, dtype=kinematics.dtype)
+        positions = kinematics.positions(q, links)
+    return max(0.5, float(positions.norm(dim=-1).max()))
+
+
+def default_blueprint(radius: float = 2.0) -> rrb.Blueprint:
+    """The 3D view of the system beside the time series (state, control, cost, sampler, timing); the camera
+    looks at the plane of motion from the front and frames a workspace of ``radius`` metres around the base."""
     sampler = rrb.Tabs(
         rrb.TimeSeriesView(origin="series/sampler/ess", name="effective sample size"),
         rrb.TimeSeriesView(origin="series/sampler/free_energy", name="free energy"),
@@ -69,7 +87,13 @@ def default_blueprint() -> rrb.Blueprint:
         rrb.TimeSeriesView(origin="series/cost", name="running cost"),
         sampler,
     )
-    view3d = rrb.Spatial3DView(origin="world", name="system and sampled tip paths")
+    eye = rrb.EyeControls3D(
+        kind=rrb.Eye3DKind.Orbital,
+        position=[0.0, -FRAMING * radius, 0.15 * radius],  # in front of the x-z plane, a little above it
+        look_target=[0.0, 0.0, 0.0],
+        eye_up=[0.0, 0.0, 1.0],
+    )
+    view3d = rrb.Spatial3DView(origin="world", name="system and sampled tip paths", eye_controls=eye)
     return rrb.Blueprint(rrb.Horizontal(view3d, series, column_shares=[3, 2]), collapse_panels=True)
 
 
@@ -153,7 +177,8 @@ class Recorder:
         control_names = tuple(getattr(system, "control_names", ()))
         self.state_names = state_names or tuple(f"x{i}" for i in range(system.nx))
         self.control_names = control_names or tuple(f"u{i}" for i in range(system.nu))
-        self.stream.save(self.path, default_blueprint=default_blueprint())
+        self.radius = reach(self.kinematics)
+        self.stream.save(self.path, default_blueprint=default_blueprint(self.radius))
         self._log_static(visuals, target)
 
     # -- static content ---------------------------------------------------------------------------
@@ -176,6 +201,10 @@ class Recorder:
             t = np.asarray(target, dtype=np.float32).reshape(-1)
             t = np.array([t[0], 0.0, t[1]], dtype=np.float32) if t.shape == (2,) else t
             log("world/target", rr.Points3D([t], radii=[0.04], colors=[[230, 40, 40]]), static=True)
+        angle = np.linspace(0.0, 2.0 * np.pi, 97)
+        circle = self.radius * np.stack((np.sin(angle), np.zeros_like(angle), np.cos(angle)), axis=-1)
+        log("world/workspace", rr.LineStrips3D([circle.astype(np.float32)], radii=[0.003], colors=[[110, 110, 110]]),
+            static=True)  # fmt: skip
         log("world/rollouts", rr.LineStrips3D.from_fields(radii=[0.004]), static=True)
         log("world/plan", rr.LineStrips3D.from_fields(radii=[0.012], colors=[[255, 255, 255]]), static=True)
         log("world/tip_trail", rr.LineStrips3D.from_fields(radii=[0.006], colors=[[230, 120, 40]]), static=True)

@@ -154,6 +154,20 @@ def by_value(rows: list[dict[str, Any]], key: str) -> list[dict[str, Any]]:
     return groups
 
 
+def success_bars(groups: list[dict[str, Any]]) -> list[tuple[float, str]]:
+    """Height and label of each value's success bar: the rate over the finished jobs, written out (``0%`` too,
+    so that a value where nothing succeeded still shows its bar), and a 0 bar marked ``all failed`` where no
+    job finished."""
+    bars = []
+    for g in groups:
+        if g["finished"] == 0:
+            bars.append((0.0, "0: all failed"))
+        else:
+            ok = round(g["success_rate"] * g["finished"])
+            bars.append((g["success_rate"], f"{g['success_rate']:.0%} ({ok}/{g['finished']})"))
+    return bars
+
+
 def plot(rows: list[dict[str, Any]], key: str, out: Path) -> Path:
     """Success rate and cost against the values of ``key`` (each value a category on the x axis)."""
     import matplotlib
@@ -165,13 +179,15 @@ def plot(rows: list[dict[str, Any]], key: str, out: Path) -> Path:
     x = list(range(len(groups)))
     labels = [f"{g['value']}\n({g['finished']} finished" + (f", {g['failed']} failed)" if g["failed"] else ")")
               for g in groups]  # fmt: skip
-    rate = [g["success_rate"] for g in groups]
+    bars = success_bars(groups)
     fig, (ax_rate, ax_cost) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    ax_rate.bar(x, [0.0 if math.isnan(r) else r for r in rate], color="tab:green")
-    for i, r in enumerate(rate):
-        if math.isnan(r):
-            ax_rate.text(i, 0.5, "all failed", ha="center", color="tab:red")
-    ax_rate.set(ylim=(0, 1.05), ylabel="success rate (finished runs)", title=f"success vs {key}")
+    failed = [g["finished"] == 0 for g in groups]
+    ax_rate.bar(x, [h for h, _ in bars], color="tab:green", edgecolor=["tab:red" if f else "tab:green" for f in failed],
+                linewidth=2)  # fmt: skip
+    ax_rate.axhline(0.0, color="black", linewidth=0.8)
+    for i, ((height, label), f) in enumerate(zip(bars, failed)):
+        ax_rate.text(i, height + 0.02, label, ha="center", va="bottom", color="tab:red" if f else "black")
+    ax_rate.set(ylim=(0, 1.15), ylabel="success rate (finished runs)", title=f"success vs {key}")
     ax_cost.plot(x, [g["mean_cost"] for g in groups], "o-", color="tab:blue", label="mean")
     points = [(i, c) for i, g in enumerate(groups) for c in g["costs"]]
     if points:

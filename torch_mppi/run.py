@@ -3,12 +3,18 @@
 One run composes ``conf/``, checks and builds every object (:func:`torch_mppi.build.build`), runs one closed-loop
 episode and leaves in its Hydra output folder the composed config (``.hydra/``, plus the resolved
 ``config.yaml``), ``metrics.json``, ``episode.npz``, ``manifest.json`` and, unless ``recording.enabled=false``,
-the Rerun recording ``recording.rrd``. The real work is :func:`run`, a plain
-function of a config and a folder, so that tests and scripts can call it after ``hydra.compose``.
+the Rerun recording ``recording.rrd``; ``run.log`` holds the run's log. It prints one line at the end, the
+summary ending with the run's folder (a sweep's job prefixes its lines with its overrides). A refused value
+prints one line naming the key (exit code 2) and leaves no run folder behind; in a sweep the job's folder
+keeps ``metrics.json`` with ``status: config_error``, the other jobs go on and the sweep exits with code 1.
+
+The real work is :func:`run`, a plain function of a config and a folder, so that tests and scripts can call
+it after ``hydra.compose``.
 """
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
 from collections.abc import Sequence
@@ -18,10 +24,10 @@ from typing import Any
 import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
+from hydra.errors import CompactHydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
-from tqdm import tqdm
 
 from torch_mppi import outputs
 from torch_mppi.build import Built, ConfigError, build
@@ -40,6 +46,8 @@ def _conf_dir() -> Path:
 
 
 CONF_DIR = _conf_dir()
+log = logging.getLogger(__name__)
+log.addHandler(logging.NullHandler())  # silent unless the app (or a caller) configures logging
 
 
 def make_observers(cfg: DictConfig, output_dir: Path, built: Built) -> list[Observer]:
@@ -77,6 +85,8 @@ def run(
     swept: Sequence[str] = (),
     observers: Sequence[Observer] = (),
     override_dirname: str | None = None,
+    record_refusal: bool = True,
+    progress_name: str | None = None,
 ) -> dict[str, Any]:
     """Build, run one episode, and write its outputs into ``output_dir``; returns the metrics.
 
@@ -87,6 +97,9 @@ def run(
         swept: the keys among them that a multirun sweeps over.
         observers: more observers of the loop, besides those of :func:`make_observers`.
         override_dirname: Hydra's ``hydra.job.override_dirname`` (default: the overrides joined by commas).
+        record_refusal: on a refused value, write ``metrics.json`` (``status: config_error``) and the manifest;
+            False writes nothing (the app's single run, whose folder is then removed).
+        progress_name: the progress bar's label (default: the system's name); with ``progress=true``.
 
     Raises:
         ConfigError: a value is not accepted (before any rollout; ``metrics.json`` records the error).
@@ -95,6 +108,7 @@ def run(
     out.mkdir(parents=True, exist_ok=True)
     if cfg.threads is not None and cfg.threads >= 1:
         torch.set_num_threads(cfg.threads)
+    log.info("run folder %s, overrides: %s", out, " ".join(overrides) or "none")
     given = parse_overrides(overrides)
     metrics: dict[str, Any] = {
         "status": "running",
@@ -104,29 +118,34 @@ def run(
         "override_dirname": ",".join(overrides) if override_dirname is None else override_dirname,
     }
     manifest = outputs.manifest(cfg.sim.seed, str(cfg.device), str(cfg.dtype))
-    outputs.write_json(out / "manifest.json", manifest)
     try:
-        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        resolved = OmegaConf.to_yaml(cfg, resolve=True)
         built = build(cfg)
-    except ConfigError as err:
-        _fail(out, manifest, metrics, "config_error", str(err))
-        raise
-    except OmegaConfBaseException as err:  # e.g. an interpolation that does not resolve
-        _fail(out, manifest, metrics, "config_error", "config error: " + " ".join(str(err).split()))
-        raise ConfigError(metrics["error"]) from err
+    except (ConfigError, OmegaConfBaseException) as err:  # a refused value, or an interpolation that does not resolve
+        message = str(err) if isinstance(err, ConfigError) else "config error: " + " ".join(str(err).split())
+        log.error("%s", message)
+        if record_refusal:
+            _fail(out, manifest, metrics, "config_error", message)
+        if isinstance(err, ConfigError):
+            raise
+        raise ConfigError(message) from err
     except Exception as err:  # a bug, not a bad value: keep the traceback
+        log.exception("building the run failed")
         _fail(out, manifest, metrics, "error", f"{type(err).__name__}: {err}")
         raise
+    (out / "config.yaml").write_text(resolved)
+    outputs.write_json(out / "manifest.json", manifest)
     manifest["controller_seed"] = cfg.controller.seed
     steps = int(round(built.sim["duration"] / built.sim["dt"]))
+    compiles = bool(getattr(built.controller, "compiled", False))
+    kind = "compiled" if compiles else "eager"
+    log.info("%s: %d steps of %g s, %s command", built.name, steps, built.sim["dt"], kind)
     tape = outputs.Tape(built.x0, built.sim["dt"])
     watchers = [tape, *make_observers(cfg, out, built), *observers]
-    bar = tqdm(total=steps, desc=built.name, unit="step", disable=not cfg.progress, file=sys.stderr, mininterval=0.5)
+    bar = outputs.Progress(steps, progress_name or built.name, enabled=bool(cfg.progress), compiles=compiles)
     started = time.perf_counter()
     try:
-        episode = simulate(
-            built.controller, built.plant, built.x0, **built.sim, observers=watchers, progress=lambda k, n: bar.update()
-        )
+        episode = simulate(built.controller, built.plant, built.x0, **built.sim, observers=watchers, progress=bar)
     except BaseException as err:  # keep what was recorded, even on Ctrl-C
         bar.close()
         try:
@@ -136,6 +155,7 @@ def run(
         outputs.save_npz(out / "episode.npz", tape.arrays())
         metrics.update(steps=tape.steps, steps_total=steps)
         _fail(out, manifest, metrics, "error", f"{type(err).__name__}: {err}")
+        log.error("stopped after %d of %d steps: %s", tape.steps, steps, metrics["error"])
         raise
     bar.close()
     _close(watchers)
@@ -163,7 +183,53 @@ def run(
     outputs.write_json(out / "metrics.json", metrics)
     manifest.update(end_time=outputs.now(), status="ok", torch_threads=torch.get_num_threads())
     outputs.write_json(out / "manifest.json", manifest)
+    log.info("%s", metrics["summary"])
     return metrics
+
+
+class JobRefused(CompactHydraException):
+    """A sweep's job refused a value: Hydra reports it in one line (no traceback) and the sweep exits with 1."""
+
+
+def _shown(path: Path) -> str:
+    """``path`` relative to the working directory when it lies below it, else absolute."""
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def _log_to_run_log() -> None:
+    """This module's records go to the run's ``run.log`` only: Hydra's job logging writes the root logger's
+    records to the console and to ``run.log``, and the console gets the run's lines by ``print``."""
+    files = [h for h in logging.getLogger().handlers if isinstance(h, logging.FileHandler)]
+    log.handlers = [logging.NullHandler(), *files]
+    log.propagate = False
+    log.setLevel(logging.INFO)
+
+
+def _remove_run_folder(folder: Path) -> None:
+    """Remove what Hydra and :func:`run` put into a run folder whose run was refused (nothing ran), then the
+    folder and its parents up to the working directory where they are empty; nothing else is touched."""
+    folder = Path(folder).resolve()
+    root = logging.getLogger()
+    for handler in list(root.handlers) + list(log.handlers):
+        if isinstance(handler, logging.FileHandler) and Path(handler.baseFilename).parent == folder:
+            root.removeHandler(handler)
+            log.removeHandler(handler)
+            handler.close()
+    for name in (".hydra/config.yaml", ".hydra/hydra.yaml", ".hydra/overrides.yaml", "run.log"):
+        (folder / name).unlink(missing_ok=True)
+    cwd = Path.cwd().resolve()
+    if folder == cwd:
+        return
+    below_cwd = [p for p in folder.parents if cwd in p.parents]  # outputs/DATE, outputs (never the cwd)
+    for path in (folder / ".hydra", folder, *below_cwd):
+        try:
+            path.rmdir()  # only an empty folder
+        except OSError:
+            break
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
@@ -171,16 +237,31 @@ def main(cfg: DictConfig) -> float | None:
     """The entry point: one run into Hydra's output folder; returns the episode's cost (for sweepers)."""
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN
+    out = Path(hc.runtime.output_dir)
     swept = swept_keys(Path(hc.sweep.dir)) if multirun else []
     overrides = OmegaConf.to_container(hc.overrides.task, resolve=False)  # "a=${b}" stays as typed
+    given = parse_overrides(overrides)
+    varied = [f"{k}={v}" for k, v in given.items() if k in set(swept)]  # what tells this job from the others
+    job = " ".join(varied) or hc.job.override_dirname or f"job {hc.job.num}"
+    prefix = f"[{job}] " if multirun else ""
+    # jobs of a parallel launcher share the terminal: no bars there, each job's one line at its end
+    parallel = multirun and "BasicLauncher" not in str(OmegaConf.select(hc, "launcher._target_", default=""))
+    if parallel:
+        cfg.progress = False
+    _log_to_run_log()
     try:
-        metrics = run(cfg, hc.runtime.output_dir, overrides, swept, override_dirname=hc.job.override_dirname)
+        metrics = run(cfg, out, overrides, swept, override_dirname=hc.job.override_dirname,
+                      record_refusal=multirun, progress_name=f"{prefix}{cfg.system.name}")  # fmt: skip
     except ConfigError as err:
-        print(err, file=sys.stderr)
-        if multirun:
-            raise  # Hydra records this job as failed and goes on with the others
+        print(f"{prefix}{err}", file=sys.stderr)
+        if multirun:  # the job's metrics.json says config_error; the other jobs go on
+            raise JobRefused(
+                f"sweep: every job ran, and job [{job}] refused a value (its metrics.json has the error; "
+                f"python -m torch_mppi.report {_shown(Path(hc.sweep.dir))} lists every job)"
+            ) from None
+        _remove_run_folder(out)
         sys.exit(2)
-    print(metrics["summary"])
+    print(f"{prefix}{metrics['summary']} -> {_shown(out)}")
     return metrics.get("cost")
 
 

@@ -4,16 +4,19 @@
     python -m torch_mppi.view multirun/2026-12-12/09-00-00           # a sweep: every job's recording.rrd
     python -m torch_mppi.view path/to/recording.rrd --web            # the web viewer instead of the native one
 
-Spawns the ``rerun`` executable bundled with rerun-sdk (no rerun import here: ``torch_mppi.recording`` is the
-only module that imports it). Any server the viewer starts (its gRPC port, the web viewer's HTTP port) binds to
-the loopback address only (``--bind 127.0.0.1``). The viewer sends anonymous usage data unless
-``rerun analytics disable`` was run once.
+Replaces itself with the ``rerun`` executable bundled with rerun-sdk (``os.execv``: stopping this process
+stops the viewer; no rerun import here, ``torch_mppi.recording`` is the only module that imports it). Any
+server the viewer starts (its gRPC port, the web viewer's HTTP port) binds to the loopback address only
+(``--bind 127.0.0.1``). The native viewer needs a display; without one (``DISPLAY`` and ``WAYLAND_DISPLAY``
+unset, e.g. over ssh) it says to use ``--web`` and which ports to forward. The viewer sends anonymous usage
+data unless ``rerun analytics disable`` was run once.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import shlex
 import shutil
 import subprocess
@@ -23,6 +26,7 @@ from pathlib import Path
 
 RECORDING = "recording.rrd"
 LOOPBACK = "127.0.0.1"
+WEB_PORT, GRPC_PORT = 9090, 9876  # rerun's defaults: the web viewer's HTTP port and its gRPC port
 
 
 def resolve(target: str | Path) -> list[Path]:
@@ -67,6 +71,38 @@ def viewer_command(recordings: Sequence[Path], web: bool = False, new: bool = Fa
     return cmd
 
 
+def has_display(environ: dict[str, str] | None = None, platform: str | None = None) -> bool:
+    """Whether a native window can open: always on Windows and macOS, on Linux with ``DISPLAY`` (X11) or
+    ``WAYLAND_DISPLAY`` set."""
+    environ = os.environ if environ is None else environ
+    platform = sys.platform if platform is None else platform
+    if not platform.startswith("linux"):
+        return True
+    return bool(environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"))
+
+
+def web_instructions() -> str:
+    """Where the web viewer is, and the ports to forward from a remote machine."""
+    return (
+        f"view: open http://localhost:{WEB_PORT} in a browser; from another machine, forward both ports first: "
+        f"ssh -L {WEB_PORT}:localhost:{WEB_PORT} -L {GRPC_PORT}:localhost:{GRPC_PORT} THIS_HOST "
+        f"(the web viewer's HTTP port and its gRPC data port)"
+    )
+
+
+def _replace_process(cmd: list[str]) -> int:
+    """Become the viewer (``os.execv``), so that a signal to this process reaches it and nothing is left
+    running; where exec does not replace the process (Windows), wait for it instead."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if os.name == "posix":
+        os.execv(cmd[0], cmd)
+    try:
+        return subprocess.call(cmd)
+    except KeyboardInterrupt:
+        return 130
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m torch_mppi.view", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -83,10 +119,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.dry_run:
         print(shlex.join(cmd))
         return 0
-    try:
-        return subprocess.call(cmd)
-    except KeyboardInterrupt:
-        return 130
+    if not args.web and not has_display():
+        print("view: no display here (DISPLAY and WAYLAND_DISPLAY are unset): run it with --web", file=sys.stderr)
+        print(web_instructions(), file=sys.stderr)
+        return 2
+    if args.web:
+        print(web_instructions(), file=sys.stderr)
+    return _replace_process(cmd)
 
 
 if __name__ == "__main__":
