@@ -225,7 +225,7 @@ def fresh_process_table(args) -> str:
     rows.append(f"\nPeak resident memory of the default 10 s episode: eager {rss[0]:.0f} MB, compiled {rss[1]:.0f} MB.")
     return "\n".join(rows)
 
-TARGETS_MS = {1024: 0.8, 4096: 1.5}  # issue 5: the acrobot's compiled float32 command, T = 100, 2 threads
+TARGETS_MS = {1024: 0.8, 4096: 1.5}  # speed targets of the acrobot's compiled float32 command, T = 100, 2 threads
 
 
 def target_table(args) -> str:

@@ -1,4 +1,4 @@
-"""Size and time cost of a run's Rerun recording (issue 4's acceptance numbers).
+"""Size and time cost of a run's Rerun recording (docs/recordings.md quotes them).
 
 Runs the same closed loop twice, alternating, ``--repeats`` times each: without recording (``keep_states=False``,
 no recorder) and with it (``keep_states=True`` and a :class:`torch_mppi.recording.Recorder` streaming to

@@ -1,4 +1,4 @@
-"""Closed-loop swing-up success over many episodes (issue 2's acceptance check).
+"""Closed-loop swing-up success over many episodes (the results table of README.md).
 
 Starts hanging at rest, control noise std 1 (N or N m), plant masses +10% (link inertias scaled with them),
 and counts episodes upright over the whole last second. The E episodes run as one batch (E x K rollouts per

@@ -6,7 +6,7 @@
 The setting is the benchmark's (acrobot, float32, T = 100 knots of 0.01 s, Euler, 2 threads; the controllers
 of ``ab_versions.py``). Each window times ``--window`` commands of every version and K in turn and prints one
 line; at the end a Markdown table gives, per version and K, the best window, the median window, how many
-windows had their median under issue 5's target, and (with ``--old``) the new / old ratio of each window's
+windows had their median under the speed target (below), and (with ``--old``) the new / old ratio of each window's
 p25. On a machine whose load changes from minute to minute, the best windows say what the code can do and the
 per-window ratios what a change did.
 """
@@ -24,7 +24,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ab_versions import load, make  # noqa: E402
 
-TARGETS_MS = {1024: 0.8, 4096: 1.5}  # issue 5
+TARGETS_MS = {1024: 0.8, 4096: 1.5}  # the speed targets of the compiled command (docs/performance.md)
 
 
 def quantiles(ts: list[float]) -> tuple[float, float, float]:

@@ -48,7 +48,7 @@ def test_bad_covariances_are_refused(kwargs, match):
 
 
 def test_wiener_paths_have_zero_mean_variance_nu_t_and_the_gaussian_density():
-    """Seed eq. 1.5-1.7: increments with <dxi^2> = nu dt give x(t) ~ N(0, nu t)."""
+    """The report's eq. 1.5-1.7: increments with <dxi^2> = nu dt give x(t) ~ N(0, nu t)."""
     from torch_mppi.noise import WienerProcess
 
     nu, dt, steps, n = 0.7, 0.01, 200, 20000

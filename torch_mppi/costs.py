@@ -1,4 +1,4 @@
-"""Costs ``S = phi(x_T) + sum_t q(x_t, u_t) dt`` (seed eq. 2.6-2.7), composable with ``+`` and ``*``.
+"""Costs ``S = phi(x_T) + sum_t q(x_t, u_t) dt`` (the report's eq. 2.6-2.7), composable with ``+`` and ``*``.
 
 A cost has a running part ``running(x, u)`` (``x (..., nx)``, ``u (..., nu)`` -> ``(...)``), integrated by the
 rollout over the horizon, and a terminal part ``terminal(x)`` (``(..., nx)`` -> ``(...)``). Each state term
@@ -214,7 +214,7 @@ class QuadraticState(StateCost):
     """``e^T Q e`` with ``e = x - goal``, angle components wrapped to ``[-pi, pi)`` unless ``wrap=False``.
 
     ``Q`` is given as weights ``(nx,)`` (diagonal) or a matrix ``(nx, nx)``; ``goal`` defaults to the upright.
-    ``wrap=False`` is the plain difference (as the seed's MATLAB code does).
+    ``wrap=False`` is the plain difference (as the report's MATLAB code does).
     """
 
     def __init__(
@@ -255,7 +255,7 @@ class CappedQuadratic(QuadraticState):
 
 
 class ControlQuadratic(Cost):
-    """The seed's control cost ``1/2 u^T R u`` (eq. 2.7); ``R`` as weights ``(nu,)`` or a matrix."""
+    """The control cost ``1/2 u^T R u`` of the report's eq. 2.7; ``R`` as weights ``(nu,)`` or a matrix."""
 
     def __init__(self, nu: int, weights: Tensor | Sequence[float] | float, dtype=None, device=None) -> None:
         dtype = dtype or torch.get_default_dtype()
@@ -342,15 +342,18 @@ def swingup_cost(
     cap: float = 100.0,
     state: Sequence[float] | None = None,
 ) -> Cost:
-    """The swing-up cost that makes the closed loop succeed (see ``shared/findings-acrobot-swingup.md``)::
+    """The swing-up cost that makes the closed loop succeed (docs/design.md, "The swing-up cost")::
 
         q(x, u) = energy * dE(x)^2 + tip * |tip(x) - top|^2 + control * |u|^2 [+ e^T diag(state) e]
         phi(x)  = energy * dE(x)^2 + min(e^T P e, cap)
 
     ``dE`` is the relative energy error to the upright, ``e`` the wrapped error to the upright and ``P`` the
     LQR value matrix at the upright with ``Q = diag(lqr_q)`` (default 10 on angles and positions, 1 on
-    velocities) and ``R = lqr_r I``. The energy term pumps the swing, the capped LQR value steers the arrival
-    into the basin of the balancing controller.
+    velocities) and ``R = lqr_r I``. The energy term pumps the swing: it rewards reaching the upright's
+    energy, which a short horizon cannot see from the bottom through the state error alone. The LQR value
+    steers the arrival into the basin of the balancing controller; it is capped because, uncapped, it is so
+    large far from the upright that any swing away from the bottom costs more at the end of a short horizon
+    than staying there, a barrier that keeps the pendulum at the bottom.
     """
     if lqr_q is None:
         lqr_q = [1.0 if i in system.velocity_index else 10.0 for i in range(system.nx)]

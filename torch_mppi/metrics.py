@@ -1,4 +1,4 @@
-"""What an episode achieved: success and swing-up time (shared/conventions.md), energy, effort, smoothness, timing."""
+"""What an episode achieved: success and swing-up time (docs/design.md), energy, effort, smoothness, timing."""
 
 from __future__ import annotations
 

@@ -150,7 +150,7 @@ class GaussianNoise:
 
 
 class WienerProcess:
-    """A Wiener process with ``<dxi dxi^T> = nu dt`` (seed eq. 1.5-1.7), ``nu (n, n)`` positive definite.
+    """A Wiener process with ``<dxi dxi^T> = nu dt`` (the report's eq. 1.5-1.7), ``nu (n, n)`` positive definite.
 
     Its increments over ``dt`` are ``N(0, nu dt)`` and independent, so a path started at ``x0`` has, at time
     ``t``, the Gaussian density ``rho(x, t | x0, 0) = N(x0, nu t)`` of eq. 1.7.

@@ -1,6 +1,6 @@
 """The closed loop: a controller, with its model, against the perturbed plant, one control period at a time.
 
-The plant is the true system with the seed's perturbations: additive Gaussian noise on the applied control
+The plant is the true system with the report's perturbations: additive Gaussian noise on the applied control
 (eq. 3.1, standard deviation ``control_noise_std``), physical parameters that differ from the controller's
 model (:func:`mismatched`), and optional process noise; it is integrated with RK4 at the control period
 (``substeps`` finer steps allowed). A leading batch dimension of the initial state runs E episodes together.
@@ -133,7 +133,7 @@ def simulate(
         controller: plans with its own model; ``controller.control_dt`` is the default period.
         plant: the true system; its parameters may carry the episode batch shape.
         x0: initial state ``(..., nx)``.
-        control_noise_std: std of the Gaussian noise added to every applied control (seed eq. 3.1).
+        control_noise_std: std of the Gaussian noise added to every applied control (the report's eq. 3.1).
         process_noise_std: a Wiener process on the velocities, increments ``N(0, std^2 dt)`` per step.
         substeps: RK4 steps of the plant per control period.
         seed: seed of the plant's perturbations (the controller has its own generator).

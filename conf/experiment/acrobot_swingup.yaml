@@ -1,5 +1,5 @@
 # @package _global_
-# The measured acrobot swing-up (shared/findings-acrobot-swingup.md), every setting spelled out:
+# The measured acrobot swing-up (why its cost is built so: docs/design.md), every setting spelled out:
 #   python -m torch_mppi.run experiment=acrobot_swingup
 defaults:
   - override /system: acrobot

@@ -1,4 +1,4 @@
-"""The planar two-link arm and the acrobot (seed section 3.2, eq. 3.3, Tedrake's manipulator form)."""
+"""The planar two-link arm and the acrobot (the report's section 3.2, eq. 3.3, Tedrake's manipulator form)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from torch_mppi.systems.base import Components, TwoDofMechanism
 
 
 class Acrobot(TwoDofMechanism):
-    """Two links on a fixed pivot: ``M(q) qddot + C(q, qdot) qdot = tau_g(q) + B u`` (seed eq. 3.3).
+    """Two links on a fixed pivot: ``M(q) qddot + C(q, qdot) qdot = tau_g(q) + B u`` (the report's eq. 3.3).
 
     State ``[q1, q1dot, q2, q2dot]``: q1 is the shoulder angle from the downward vertical, q2 the elbow angle
     relative to link 1 (upright = (pi, 0)). ``I1, I2`` are the link inertias about their joints, ``lc1, lc2``

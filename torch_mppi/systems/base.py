@@ -1,4 +1,4 @@
-"""The control-affine system interface: ``dx = (f(x) + G(x) u) dt + B(x) dw`` (seed eq. 2.5).
+"""The control-affine system interface: ``dx = (f(x) + G(x) u) dt + B(x) dw`` (the report's eq. 2.5).
 
 Every state is ``(..., nx)`` and every control ``(..., nu)``: leading dimensions are batch dimensions.
 Physical parameters are tensors that may carry batch dimensions of their own; they broadcast against the
@@ -374,7 +374,7 @@ class TwoDofMechanism(ControlAffineSystem):
     """A two-degree-of-freedom mechanism ``A(q) qddot = b(q, qdot) + E u``, state ``[q1, q1dot, q2, q2dot]``.
 
     Subclasses give the 2x2 matrix ``A(q)`` and the right-hand side ``b(q, qdot)`` entry by entry, so that
-    they read like the seed's equations; the 2x2 system is solved in closed form (Cramer's rule).
+    they read like the report's equations; the 2x2 system is solved in closed form (Cramer's rule).
     """
 
     nx = 4

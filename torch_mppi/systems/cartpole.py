@@ -1,4 +1,4 @@
-"""Inverted pendulum on a cart (seed section 3.1, eq. 3.2)."""
+"""Inverted pendulum on a cart (the report's section 3.1, eq. 3.2)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ class CartPole(TwoDofMechanism):
     """Cart of mass ``m1`` with a point mass ``m2`` on a massless pole of length ``l``; no friction.
 
     State ``[x, xdot, theta, thetadot]`` with theta from the downward vertical (upright = pi); control
-    ``[F]``, the horizontal force on the cart (N). Equation 3.2 of the seed::
+    ``[F]``, the horizontal force on the cart (N). Equation 3.2 of the report::
 
         [[cos th,  l          ],   [xddot ]   [-g sin th                 ]
          [m1 + m2, m2 l cos th]] @ [thddot] = [F + m2 l thdot^2 sin th   ]

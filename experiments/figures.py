@@ -1,4 +1,4 @@
-"""The seed's figures, drawn from episode arrays with matplotlib (used by ``reproduce_seed.py``).
+"""The report's figures, drawn from episode arrays with matplotlib (used by ``reproduce.py``).
 
 Every function takes plain arrays (numpy) plus the system for geometry, writes one PNG and returns its
 caption line for the report.
@@ -42,7 +42,7 @@ def perturbation_pdf(perturbation: np.ndarray, std: float, path: Path, unit: str
     ax.set_ylabel(f"probability density [1/{unit}]")
     ax.legend(fontsize=8)
     _save(fig, path)
-    return (f"Probability density of the control perturbation (seed Fig. 2): sample mean {p.mean():.3f}, "
+    return (f"Probability density of the control perturbation (the report's Fig. 2): sample mean {p.mean():.3f}, "
             f"std {p.std():.3f} {unit} against the nominal {std:g} {unit}.")
 
 
@@ -83,7 +83,7 @@ def snapshots(system, time: np.ndarray, states: np.ndarray, path: Path, t_mid: f
     axes[0].legend(fontsize=8, loc="lower left")
     _save(fig, path)
     return (f"Snapshots of the swing-up at t = {time[picks[0]]:.2f}, {time[picks[1]]:.2f} and {time[picks[2]]:.2f} s "
-            "with the path of the tip (seed Figs. 4 and 8).")
+            "with the path of the tip (the report's Figs. 4 and 8).")
 
 
 def states_over_time(time: np.ndarray, states: np.ndarray, names: tuple[str, ...], path: Path) -> str:
@@ -95,7 +95,7 @@ def states_over_time(time: np.ndarray, states: np.ndarray, names: tuple[str, ...
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
     _save(fig, path)
-    return "The states over time (seed Figs. 5 and 9)."
+    return "The states over time (the report's Figs. 5 and 9)."
 
 
 def control_over_time(time: np.ndarray, commands: np.ndarray, applied: np.ndarray, names: tuple[str, ...],
@@ -111,12 +111,13 @@ def control_over_time(time: np.ndarray, commands: np.ndarray, applied: np.ndarra
     axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
     _save(fig, path)
-    return "The optimal control over time, commanded and as applied with the perturbation (seed Figs. 6 and 10)."
+    return ("The optimal control over time, commanded and as applied with the perturbation "
+            "(the report's Figs. 6 and 10).")
 
 
 def wiener_law(path: Path, nu: float = 1.0, dt: float = 0.01, steps: int = 200, paths: int = 20000,
                seed: int = 0) -> str:
-    """Seed eq. 1.5-1.7: integrated noise paths, their variance against nu t, densities against eq. 1.7."""
+    """The report's eq. 1.5-1.7: integrated noise paths, their variance against nu t, densities against eq. 1.7."""
     process = WienerProcess(nu, dtype=torch.float64)
     x = process.paths(paths, steps, dt, torch.Generator().manual_seed(seed))[..., 0].numpy()
     t = np.arange(steps + 1) * dt

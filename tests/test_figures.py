@@ -1,4 +1,4 @@
-"""The seed's figures draw from episode arrays (experiments/seed_figures.py), on a short synthetic episode."""
+"""The report's figures draw from episode arrays (experiments/figures.py), on a short synthetic episode."""
 
 import sys
 from pathlib import Path
@@ -7,7 +7,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
-import seed_figures as figs  # noqa: E402
+import figures as figs  # noqa: E402
 
 from torch_mppi.systems import Acrobot, CartPole  # noqa: E402
 

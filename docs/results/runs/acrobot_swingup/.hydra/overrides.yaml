@@ -1,3 +1,0 @@
-- experiment=acrobot_swingup
-- progress=false
-- threads=1

@@ -1,3 +1,0 @@
-- experiment=cartpole_swingup
-- progress=false
-- threads=1
