@@ -242,7 +242,7 @@ def main(cfg: DictConfig) -> float | None:
     overrides = OmegaConf.to_container(hc.overrides.task, resolve=False)  # "a=${b}" stays as typed
     given = parse_overrides(overrides)
     varied = [f"{k}={v}" for k, v in given.items() if k in set(swept)]  # what tells this job from the others
-    job = " ".join(varied) or hc.job.override_dirname or f"job {hc.job.num}"
+    job = (" ".join(varied) or hc.job.override_dirname or f"job {hc.job.num}") if multirun else ""
     prefix = f"[{job}] " if multirun else ""
     # jobs of a parallel launcher share the terminal: no bars there, each job's one line at its end
     parallel = multirun and "BasicLauncher" not in str(OmegaConf.select(hc, "launcher._target_", default=""))
