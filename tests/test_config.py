@@ -203,3 +203,11 @@ def test_cli_exit_code(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr == "config error: controller.horizon=0 is not accepted: it must be an integer >= 1\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+    mine = tmp_path / "mine"  # a folder that already holds something is left as it is
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    proc = subprocess.run(
+        [sys.executable, "-m", "torch_mppi.run", "controller.horizon=0", f"hydra.run.dir={mine}"],
+        capture_output=True, text=True, env=env(), cwd=tmp_path, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 2 and (mine / "notes.txt").read_text() == "mine"

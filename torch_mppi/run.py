@@ -209,21 +209,25 @@ def _log_to_run_log() -> None:
     log.setLevel(logging.INFO)
 
 
+HYDRA_FILES = (".hydra/config.yaml", ".hydra/hydra.yaml", ".hydra/overrides.yaml", "run.log")
+
+
 def _remove_run_folder(folder: Path) -> None:
-    """Remove what Hydra and :func:`run` put into a run folder whose run was refused (nothing ran), then the
-    folder and its parents up to the working directory where they are empty; nothing else is touched."""
+    """Remove the folder of a refused run (nothing ran): what Hydra put there, the folder, and its parents up to
+    the working directory where they are empty. A folder that holds anything else is left as it is."""
     folder = Path(folder).resolve()
+    cwd = Path.cwd().resolve()
+    present = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if not p.is_dir()}
+    if folder == cwd or not present <= set(HYDRA_FILES):
+        return
     root = logging.getLogger()
-    for handler in list(root.handlers) + list(log.handlers):
+    for handler in list(root.handlers) + list(log.handlers):  # run.log is open: close it first
         if isinstance(handler, logging.FileHandler) and Path(handler.baseFilename).parent == folder:
             root.removeHandler(handler)
             log.removeHandler(handler)
             handler.close()
-    for name in (".hydra/config.yaml", ".hydra/hydra.yaml", ".hydra/overrides.yaml", "run.log"):
+    for name in present:
         (folder / name).unlink(missing_ok=True)
-    cwd = Path.cwd().resolve()
-    if folder == cwd:
-        return
     below_cwd = [p for p in folder.parents if cwd in p.parents]  # outputs/DATE, outputs (never the cwd)
     for path in (folder / ".hydra", folder, *below_cwd):
         try:
