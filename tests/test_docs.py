@@ -64,7 +64,7 @@ def test_no_tracked_file_speaks_of_how_the_project_was_made():
     found = []
     for name in files.stdout.split():
         path = REPO / name
-        if path.suffix in {".png", ".npz", ".rrd", ".urdf"} or not path.is_file():
+        if path.suffix in {".png", ".npz", ".rrd", ".urdf"} or not path.is_file() or name == "tests/test_docs.py":
             continue
         for number, line in enumerate(path.read_text(errors="ignore").splitlines(), 1):
             if pattern.search(line):
