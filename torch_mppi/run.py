@@ -260,7 +260,7 @@ def main(cfg: DictConfig) -> float | None:
         print(f"{prefix}{err}", file=sys.stderr)
         if multirun:  # the job's metrics.json says config_error; the other jobs go on
             raise JobRefused(
-                f"sweep: every job ran, and job [{job}] refused a value (its metrics.json has the error; "
+                f"sweep: job [{job}] refused a value (its metrics.json has the error; "
                 f"python -m torch_mppi.report {_shown(Path(hc.sweep.dir))} lists every job)"
             ) from None
         _remove_run_folder(out)
