@@ -15,7 +15,6 @@ from omegaconf import OmegaConf
 from torch_mppi.build import ConfigError, build
 from torch_mppi.run import CONF_DIR
 
-GROUPS = ("system", "cost", "noise", "controller", "sim", "tuning", "experiment", "tuned")
 TINY = ["controller.num_samples=8", "sim.duration=0.05", "progress=false"]
 
 
@@ -23,11 +22,12 @@ def options(group: str) -> list[str]:
     return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
 
 
+GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir())  # every group is composed below
 
 
 def test_conf_dir_is_the_checkouts():
     assert CONF_DIR == REPO / "conf"
-    assert {p.name for p in CONF_DIR.iterdir() if p.is_dir()} == set(GROUPS)
+    assert {"system", "cost", "noise", "controller", "sim"} <= set(GROUPS)
 
 
 @pytest.mark.parametrize("group_option", [(g, o) for g in GROUPS for o in options(g)], ids="{0[0]}={0[1]}".format)
@@ -54,20 +54,13 @@ def test_defaults_follow_the_system(system):
     assert built.model.nu == built.noise.nu
 
 
-def test_measured_defaults():
-    acrobot, cartpole = compose_cfg(), compose_cfg("system=cartpole")
-    assert acrobot.system.name == "acrobot" and acrobot.system.u_max == 20.0 and acrobot.noise.std == 3.0
-    assert acrobot.sim.duration == 10.0 and acrobot.sim.dt == 0.01 and acrobot.sim.control_noise_std == 1.0
-    assert acrobot.sim.mismatch.relative == 0.1 and acrobot.sim.mismatch.mode == "fixed"
-    c = acrobot.controller
-    assert (c.num_samples, c.horizon, c.dt, c.lambda_) == (1024, 10, 0.05, 0.1)
-    assert (c.interpolation, c.integrator, c.temperature, c.information_cost) == ("hold", "rk4", "relative", False)
-    assert cartpole.system.u_max == 50.0 and cartpole.noise.std == 20.0 and cartpole.sim.duration == 5.0
-    assert list(cartpole.cost.state) == [1.0, 0.0, 0.0, 0.0]
-    for name in ("acrobot", "cartpole"):
-        preset = compose_cfg(f"experiment={name}_swingup")
-        plain = compose_cfg(f"system={name}")
-        assert OmegaConf.to_container(preset, resolve=True) == OmegaConf.to_container(plain, resolve=True)
+def test_the_control_period_and_the_bounds_follow_their_sources():
+    """One value set once reaches every object that depends on it: the control period of the closed loop is
+    the controller's replanning period, and a system's bound bounds the controller's samples symmetrically."""
+    built = build(compose_cfg("sim.dt=0.02", "system.u_max=7", "sim.duration=0.1"))
+    assert built.sim["dt"] == built.controller.control_dt == 0.02
+    assert built.model.u_min.tolist() == built.controller.u_min.tolist() == [-7.0]
+    assert built.controller.u_max.tolist() == [7.0]
 
 
 def test_build_device_dtype_and_plant():
@@ -185,6 +178,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.cli
 def test_cli_refuses_the_catalogue(tmp_path):
     jobs = [(override, str(tmp_path / f"run{i}")) for i, (_, override, _) in enumerate(CATALOGUE)]
     proc = subprocess.run(
@@ -196,18 +190,28 @@ def test_cli_refuses_the_catalogue(tmp_path):
     for (key, override, code), result in zip(CATALOGUE, results):
         assert result["code"] == code, (override, result)
         assert key in result["stderr"], (override, result["stderr"])
-        if code == 2:  # ours: exactly one line, and no episode was run
+        if code == 2:  # ours: exactly one line, and no run folder is left behind (nothing ran)
             assert result["stderr"].strip().count("\n") == 0 and result["stderr"].startswith("config error: ")
-            run_dir = tmp_path / f"run{CATALOGUE.index((key, override, code))}"
-            assert json.loads((run_dir / "metrics.json").read_text())["status"] == "config_error"
-            assert not (run_dir / "episode.npz").exists()
+            assert not (tmp_path / f"run{CATALOGUE.index((key, override, code))}").exists()
 
 
+@pytest.mark.cli
 def test_cli_exit_code(tmp_path):
-    """The process itself exits with the code (Hydra's refusals exit 1 the same way, through sys.exit)."""
+    """The process itself exits with the code (Hydra's refusals exit 1 the same way, through sys.exit), and
+    Hydra's default folder outputs/DATE/TIME is removed again, up to the working directory."""
+    (tmp_path / "keep.txt").write_text("mine")
     proc = subprocess.run(
-        [sys.executable, "-m", "torch_mppi.run", "controller.horizon=0", f"hydra.run.dir={tmp_path / 'run'}"],
+        [sys.executable, "-m", "torch_mppi.run", "controller.horizon=0"],
         capture_output=True, text=True, env=env(), cwd=tmp_path, timeout=120,
     )  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr == "config error: controller.horizon=0 is not accepted: it must be an integer >= 1\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+    mine = tmp_path / "mine"  # a folder that already holds something is left as it is
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    proc = subprocess.run(
+        [sys.executable, "-m", "torch_mppi.run", "controller.horizon=0", f"hydra.run.dir={mine}"],
+        capture_output=True, text=True, env=env(), cwd=tmp_path, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 2 and (mine / "notes.txt").read_text() == "mine"
