@@ -175,6 +175,7 @@ def test_graphs_are_called_without_the_runtime_wrappers_and_give_the_same_number
     torch.testing.assert_close(kept(x)[0], graph(x)[0], rtol=0, atol=0)
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("name", ["mppi", "predictive_sampling", "cem", "smooth_mppi", "log_mppi", "tsallis_mppi"])
 def test_every_variant_compiled_equals_eager_over_50_commands(name):
     """The state a variant adapts (a CEM's std, a smooth MPPI's last control) is an input and an output of the

@@ -153,6 +153,7 @@ def test_cubic_interpolation_passes_through_the_knots_and_is_c1():
     torch.testing.assert_close(controls[::4, 0], knots)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cls", [MPPI, LogMPPI, SmoothMPPI, TsallisMPPI], ids=lambda c: c.__name__)
 def test_ess_temperature_meets_its_target_in_closed_loop(cls):
     model = Acrobot(dtype=torch.float32)
@@ -262,6 +263,7 @@ def test_every_variant_runs_batched_over_episodes(cls):
     assert single.command(x[0])[0].shape == (1,)
 
 
+@pytest.mark.compile
 def test_the_worked_example_of_the_docs_runs_eagerly_and_compiled_alike():
     text = (REPO / "docs" / "controllers.md").read_text()
     code = text.split("```python\n", 1)[1].split("```", 1)[0]

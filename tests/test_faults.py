@@ -59,6 +59,7 @@ def test_a_model_that_raises_is_not_hidden():
         ctrl.command(base.hanging())
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("name", ["mppi", "cem"])
 def test_compiled_commands_survive_half_non_finite_samples(name):
     base = CartPole(dtype=torch.float64)

@@ -114,6 +114,7 @@ def test_planar_arm_reaches_the_target_of_its_config(tmp_path):
     assert torch.isfinite(torch.tensor(moved["final_state"])).all()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["mppi", "predictive_sampling", "cem", "smooth_mppi", "log_mppi", "tsallis_mppi",
                                   "system_noise_mppi"])
 def test_every_controller_runs_records_and_reports_from_the_app(tmp_path, name):
