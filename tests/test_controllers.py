@@ -283,3 +283,14 @@ def test_the_worked_example_of_the_docs_runs_eagerly_and_compiled_alike():
         assert b.compiled and float(ia.best_cost) == float(a.state.best_cost)
     finally:
         CONTROLLERS.pop("greedy_mppi", None)
+
+
+def test_the_system_noise_form_says_it_runs_eagerly():
+    from torch_mppi.controllers import SystemNoiseMPPI
+
+    system = Pendulum(dtype=F64)
+    with pytest.warns(RuntimeWarning, match="runs eagerly"):
+        ctrl = SystemNoiseMPPI(system, swingup_cost(system), GaussianNoise(1, std=1.0, dtype=F64), num_samples=16,
+                               compile=True)
+    ctrl.command(system.hanging())
+    assert not ctrl.compiled and ctrl.compile_seconds == 0.0
