@@ -60,8 +60,9 @@ class SmoothMPPI(MPPI):
     def perturb(self, state: SmoothState, drawn: Tensor, scale: Tensor) -> Tensor:
         batch = state.plan.shape[:-2]
         change = self.noise.transform(self.noise_shape(batch), drawn) * scale  # (N, ..., K, nu): dt * rate noise
-        if self.rate_max is None:  # u_{-1} + dt cumsum(r + eps / dt) = plan + cumsum(eps): summed along the horizon
-            return state.plan.unsqueeze(-3) + change.cumsum(0).movedim(0, -2)
+        if self.rate_max is None:  # u_{-1} + dt cumsum(r + eps / dt) = plan + cumsum(eps)
+            return state.plan.unsqueeze(-3) + change.movedim(0, -2).cumsum(-2)  # (compiled, a scan along the
+            # outermost dimension is many times slower than along the moved view)
         rates = self.rates(state.last, state.plan).unsqueeze(-3) + change.movedim(0, -2) / self.dt
         rates = rates.clamp(-self.rate_max, self.rate_max)
         return state.last.unsqueeze(-2).unsqueeze(-3) + self.dt * rates.cumsum(-2)
