@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -12,6 +13,9 @@ from torch_mppi.systems.base import ControlAffineSystem
 
 UPRIGHT_FRACTION = 0.95  # upright: tip height >= 0.95 of its maximum
 HOLD_SECONDS = 1.0  # success: upright over the whole last second
+HF_CUTOFF_HZ = 5.0  # the control's spectrum above this frequency counts as high-frequency (chatter)
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0
 
 
 def upright_mask(system: ControlAffineSystem, states: Tensor) -> Tensor:
@@ -32,12 +36,32 @@ def swingup_time(system: ControlAffineSystem, episode: Episode) -> Tensor:
     return t_ext[first_up]
 
 
-def evaluate(system: ControlAffineSystem, episode: Episode) -> dict[str, Tensor | float]:
+def high_frequency_share(u: Tensor, dt: float, cutoff_hz: float = HF_CUTOFF_HZ) -> Tensor:
+    """Share of the power of ``u (..., T, nu)`` (mean removed) above ``cutoff_hz``, summed over channels: ``(...)``.
+
+    The one-sided periodogram ``|rfft(u - mean u)|^2`` over time; 0 where the control is constant.
+    """
+    centred = u - u.mean(dim=-2, keepdim=True)
+    power = torch.fft.rfft(centred.to(torch.float64), dim=-2).abs().square().sum(-1)  # (..., T // 2 + 1)
+    freqs = torch.fft.rfftfreq(u.shape[-2], d=dt).to(power.device)
+    total = power.sum(-1)
+    high = power[..., freqs > cutoff_hz].sum(-1)
+    return torch.where(total > 0, high / total.clamp(min=1e-300), torch.zeros_like(total))
+
+
+def evaluate(system: ControlAffineSystem, episode: Episode, num_samples: int | None = None
+             ) -> dict[str, Tensor | float]:
     """The metrics of an episode (entries have the episode batch shape).
 
     - ``success``: upright over the whole last second; ``swingup_time`` (s), NaN where not upright at the end;
+    - ``time_upright``: total time (s) the state after a step is upright, wherever in the episode;
     - ``energy``: ``int |u . qdot_actuated| dt`` (J), with the applied control;
     - ``effort``: ``int |u|^2 dt``; ``smoothness``: std of successive command differences;
+    - ``control_rate``: mean ``|du/dt|`` of the commands (units of u per s, mean over time and channels);
+    - ``control_hf_share``: share of the commands' power above :data:`HF_CUTOFF_HZ` (:func:`high_frequency_share`);
+    - ``peak_u``: largest ``|u|`` the controller commanded;
+    - ``ess_share``: mean effective sample size of the updates over ``num_samples`` (K), when K is given and the
+      episode has the ``ess`` diagnostic;
     - ``cost``: summed running cost times dt; ``final_state``;
     - ``compute_ms_p50``/``p95`` per command and ``realtime_factor`` (simulated / compute time).
     """
@@ -49,9 +73,19 @@ def evaluate(system: ControlAffineSystem, episode: Episode) -> dict[str, Tensor 
     power = (episode.applied * velocities).sum(-1).abs()
     diffs = episode.commands.diff(dim=-2)
     ct = episode.compute_time
+    commands = episode.commands
+    extra: dict[str, Tensor] = {}
+    ess = episode.diagnostics.get("ess")
+    if num_samples is not None and ess is not None and ess.shape[-1] > 0:
+        extra["ess_share"] = ess.to(torch.float64).mean(-1) / num_samples
     return {
         "success": success,
         "swingup_time": t_up,
+        "time_upright": upright_mask(system, episode.states[..., 1:, :]).sum(-1) * dt,
+        "peak_u": commands.abs().amax((-1, -2)) if commands.shape[-2] else torch.zeros(commands.shape[:-2]),
+        "control_rate": diffs.abs().mean((-1, -2)) / dt if diffs.shape[-2] else torch.zeros(commands.shape[:-2]),
+        "control_hf_share": high_frequency_share(commands, dt),
+        **extra,
         "energy": power.sum(-1) * dt,
         "effort": (episode.applied**2).sum((-1, -2)) * dt,
         "smoothness": diffs.std(dim=-2).mean(-1) if diffs.shape[-2] > 1 else torch.zeros(()),
@@ -99,15 +133,39 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-PER_EPISODE = ("success", "swingup_time", "energy", "effort", "smoothness", "cost", "final_state")
+def bootstrap_interval(values, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES,
+                       seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+    """Percentile bootstrap interval of the median of ``values`` (a 1-D sample): ``resamples`` draws of
+    ``len(values)`` with replacement from ``numpy.random.default_rng(seed)``, the ``(1 - level) / 2`` and
+    ``(1 + level) / 2`` percentiles of their medians. ``(nan, nan)`` for an empty sample."""
+    x = np.asarray(values, dtype=np.float64).ravel()
+    if x.size == 0:
+        return math.nan, math.nan
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level={level} is not accepted: a number in (0, 1) is accepted")
+    if resamples < 1:
+        raise ValueError(f"resamples={resamples} is not accepted: an integer >= 1 is accepted")
+    rng = np.random.default_rng(seed)
+    medians = np.median(x[rng.integers(0, x.size, size=(resamples, x.size))], axis=1)
+    lo, hi = np.percentile(medians, [50.0 * (1.0 - level), 50.0 * (1.0 + level)])
+    return float(lo), float(hi)
+
+
+PER_EPISODE = (
+    "success", "swingup_time", "time_upright", "energy", "effort", "smoothness", "control_rate", "control_hf_share",
+    "peak_u", "ess_share", "cost", "final_state",
+)  # fmt: skip
+MEANS = ("time_upright", "energy", "effort", "smoothness", "control_rate", "control_hf_share", "ess_share", "cost")
 
 
 def aggregate(metrics: dict[str, Tensor | float]) -> dict[str, object]:
     """Summary of a batch of episodes from :func:`evaluate`'s per-episode entries (batch shape ``(E,)``).
 
     ``success``: the success rate, with its Wilson 95% interval ``success_ci95``; ``swingup_time``: the median
-    over the successful episodes (``swingup_time_worst`` their maximum); energy, effort, smoothness and cost:
-    means; ``per_episode``: every entry of :data:`PER_EPISODE` per episode.
+    over the successful episodes, with its bootstrap 95% interval ``swingup_time_ci95``
+    (:func:`bootstrap_interval`; ``swingup_time_worst`` their maximum); the entries of :data:`MEANS` that are
+    present: means over the episodes; ``peak_u``: the largest over the episodes; ``per_episode``: every entry
+    of :data:`PER_EPISODE` per episode.
     """
     success = torch.as_tensor(metrics["success"]).flatten()
     n, k = success.numel(), int(success.sum())
@@ -117,10 +175,14 @@ def aggregate(metrics: dict[str, Tensor | float]) -> dict[str, object]:
         "successes": k,
         "success": k / n,
         "success_ci95": list(wilson_interval(k, n)),
-        "swingup_time": float(times.median()) if k else float("nan"),
+        "swingup_time": float(np.median(times.double().cpu().numpy())) if k else float("nan"),
+        "swingup_time_ci95": list(bootstrap_interval(times.double().cpu().numpy())),
         "swingup_time_worst": float(times.max()) if k else float("nan"),
         "per_episode": {name: metrics[name] for name in PER_EPISODE if name in metrics},
     }
-    for name in ("energy", "effort", "smoothness", "cost"):
-        out[name] = float(torch.as_tensor(metrics[name], dtype=torch.float64).mean())
+    for name in MEANS:
+        if name in metrics:
+            out[name] = float(torch.as_tensor(metrics[name], dtype=torch.float64).mean())
+    if "peak_u" in metrics:
+        out["peak_u"] = float(torch.as_tensor(metrics["peak_u"], dtype=torch.float64).max())
     return out

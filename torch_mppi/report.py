@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 METRICS = (
     "success", "swingup_time", "cost", "energy", "effort", "smoothness", "compute_ms_p50", "compute_ms_p95",
@@ -36,15 +36,21 @@ def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
 
 
 def swept_keys(sweep_dir: Path) -> list[str]:
-    """The keys a multirun sweeps over, read from its ``multirun.yaml`` (``a=1,2``, ``a=range(3)``, ...)."""
+    """The keys a multirun sweeps over, read from its ``multirun.yaml``: the sweeper's ``params`` (a
+    ``conf/benchmark/`` grid) and the command line's sweeps (``a=1,2``, ``a=range(3)``, ...)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     path = Path(sweep_dir) / "multirun.yaml"
     if not path.is_file():
         return []
-    task = OmegaConf.load(path).hydra.overrides.task
-    parsed = OverridesParser.create().parse_overrides(OmegaConf.to_container(task, resolve=False))
-    return [o.get_key_element().lstrip("+~") for o in parsed if o.is_sweep_override()]
+    hydra_node = OmegaConf.load(path).hydra
+    params = OmegaConf.select(hydra_node, "sweeper.params", default=None)
+    params = OmegaConf.to_container(params, resolve=False) if isinstance(params, DictConfig) else {}
+    items = [f"{k}={v}" for k, v in params.items()]
+    items += OmegaConf.to_container(hydra_node.overrides.task, resolve=False)
+    parsed = OverridesParser.create().parse_overrides(items)
+    keys = [o.get_key_element().lstrip("+~") for o in parsed if o.is_sweep_override()]
+    return list(dict.fromkeys(keys))
 
 
 def _job_order(path: Path) -> tuple:

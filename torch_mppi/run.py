@@ -159,7 +159,7 @@ def run(
         raise
     bar.close()
     _close(watchers)
-    measured = evaluate(built.model, episode)
+    measured = evaluate(built.model, episode, num_samples=getattr(built.controller, "num_samples", None))
     if built.x0.ndim > 1:  # a batch of episodes: the aggregate, and every episode's own metrics
         measured.update(aggregate(measured))
     metrics.update(outputs.jsonable(measured))
