@@ -2,7 +2,8 @@
 
 Reads every job folder of a Hydra multirun (``.hydra/overrides.yaml`` and ``metrics.json``) into one table,
 written as ``report.csv`` and ``report.md``, and plots the success rate and the cost against each swept
-parameter (``report_<key>.png``). A job without ``metrics.json`` (it died) or with an error recorded in it is
+parameter (``report_<key>.png``); a sweep that varies the controller and the task also gets ``benchmark.md``
+(:mod:`torch_mppi.benchmark`). A job without ``metrics.json`` (it died) or with an error recorded in it is
 listed as failed; the plots use the finished jobs and say how many failed at each value.
 """
 
@@ -20,10 +21,13 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from torch_mppi import benchmark
+
 METRICS = (
     "success", "swingup_time", "cost", "energy", "effort", "smoothness", "compute_ms_p50", "compute_ms_p95",
-    "realtime_factor",
+    "realtime_factor", "time_upright", "peak_u", "control_rate", "control_hf_share", "ess_share",
 )  # fmt: skip
+DETAILS = ("episodes", "successes", "success_ci95", "swingup_time_ci95")  # read for benchmark.md, not tabled
 
 
 def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
@@ -35,22 +39,27 @@ def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
     return parsed
 
 
-def swept_keys(sweep_dir: Path) -> list[str]:
-    """The keys a multirun sweeps over, read from its ``multirun.yaml``: the sweeper's ``params`` (a
-    ``conf/benchmark/`` grid) and the command line's sweeps (``a=1,2``, ``a=range(3)``, ...)."""
+def sweep_grid(sweep_dir: Path) -> dict[str, list[str]]:
+    """Each swept key and its values in order, read from the sweep's ``multirun.yaml``: the sweeper's ``params``
+    (a ``conf/benchmark/`` grid) and the command line's sweeps (``a=1,2``, ``a=range(3)``, ...)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     path = Path(sweep_dir) / "multirun.yaml"
     if not path.is_file():
-        return []
+        return {}
     hydra_node = OmegaConf.load(path).hydra
     params = OmegaConf.select(hydra_node, "sweeper.params", default=None)
     params = OmegaConf.to_container(params, resolve=False) if isinstance(params, DictConfig) else {}
     items = [f"{k}={v}" for k, v in params.items()]
     items += OmegaConf.to_container(hydra_node.overrides.task, resolve=False)
     parsed = OverridesParser.create().parse_overrides(items)
-    keys = [o.get_key_element().lstrip("+~") for o in parsed if o.is_sweep_override()]
-    return list(dict.fromkeys(keys))
+    return {o.get_key_element().lstrip("+~"): list(o.sweep_string_iterator()) for o in parsed
+            if o.is_sweep_override()}  # fmt: skip
+
+
+def swept_keys(sweep_dir: Path) -> list[str]:
+    """The keys a multirun sweeps over (:func:`sweep_grid`'s keys)."""
+    return list(sweep_grid(sweep_dir))
 
 
 def _job_order(path: Path) -> tuple:
@@ -85,7 +94,7 @@ def load_job(sweep_dir: Path, job: Path) -> dict[str, Any]:
             row["status"] = "ok"
         else:
             row["error"] = metrics.get("error") or f"status {metrics.get('status')!r}"
-    row.update({name: metrics.get(name) for name in METRICS})
+    row.update({name: metrics.get(name) for name in (*METRICS, *DETAILS)})
     return row
 
 
@@ -217,7 +226,8 @@ def report(sweep_dir: str | Path, out: str | Path | None = None) -> dict[str, An
     rows, keys = collect(sweep_dir)
     csv_path, md_path = write_tables(rows, keys, out)
     plots = [plot(rows, key, out) for key in keys] if rows else []
-    return {"rows": rows, "swept": keys, "csv": csv_path, "markdown": md_path, "plots": plots}
+    bench = benchmark.write(rows, keys, sweep_grid(sweep_dir), out)
+    return {"rows": rows, "swept": keys, "csv": csv_path, "markdown": md_path, "plots": plots, "benchmark": bench}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -233,7 +243,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"report: no job folders under {args.sweep_dir}", file=sys.stderr)
         return 1
     print(result["markdown"].read_text(), end="")
-    print(f"wrote {result['csv']}, {result['markdown']}" + "".join(f", {p}" for p in result["plots"]))
+    written = [*result["plots"], *result["benchmark"]]
+    print(f"wrote {result['csv']}, {result['markdown']}" + "".join(f", {p}" for p in written))
     return 0
 
 

@@ -1,0 +1,180 @@
+"""The benchmark layout of a sweep (``conf/benchmark/``): ``benchmark.md`` and the success-vs-K figure.
+
+A sweep that varies the controller and the task (``+task=`` or ``system=``) gets a controller x task table:
+each cell ``success k/n [lo-hi] · swing-up median [lo-hi] s`` (Wilson 95% interval of the success rate, and the
+bootstrap 95% interval of the median swing-up time over the successful episodes), one row per controller and
+per value of any other swept key. Jobs that failed, and grid points without a job folder (missing), are listed
+under the table. Where ``controller.num_samples`` is swept: "samples to solve" (the smallest K whose success
+rate reaches 95%) and ``benchmark_samples.png``, success against K with the Wilson interval as a band.
+Used by :func:`torch_mppi.report.report`; the rows are :func:`torch_mppi.report.collect`'s.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+from typing import Any
+
+CONTROLLER_KEY = "controller"
+TASK_KEYS = ("task", "system")
+SAMPLES_KEY = "controller.num_samples"
+SOLVED = 0.95  # "samples to solve": the smallest K whose success rate reaches this
+
+
+def task_key(keys: list[str]) -> str | None:
+    """The key that names the task in a sweep that varies the controller and the task, else None."""
+    if CONTROLLER_KEY not in keys:
+        return None
+    return next((k for k in TASK_KEYS if k in keys), None)
+
+
+def _interval(lo: Any, hi: Any, digits: int) -> str:
+    if lo is None or hi is None or not (math.isfinite(lo) and math.isfinite(hi)):
+        return ""
+    return f" [{lo:.{digits}f}-{hi:.{digits}f}]"
+
+
+def cell(row: dict[str, Any] | None) -> str:
+    """One job's table cell: ``success k/n [lo-hi] · swing-up t [lo-hi] s``; ``missing`` or ``failed``."""
+    if row is None:
+        return "missing"
+    if row["status"] != "ok":
+        return "failed"
+    n, k = row.get("episodes"), row.get("successes")
+    if n is None:  # a single-episode job
+        n, k = 1, int(bool(row.get("success")))
+    text = f"success {k}/{n}" + _interval(*(row.get("success_ci95") or (None, None)), 2)
+    t = row.get("swingup_time")
+    if k and t is not None:
+        return text + f" · swing-up {t:.2f}" + _interval(*(row.get("swingup_time_ci95") or (None, None)), 2) + " s"
+    return text + " · no swing-up"
+
+
+def _order(values: list[str], preferred: list[str]) -> list[str]:
+    """``values`` in the sweep's order, then any others in the order met."""
+    return [v for v in preferred if v in values] + [v for v in dict.fromkeys(values) if v not in preferred]
+
+
+def _label(key: str, value: Any) -> str:
+    return f"{key}={value}"
+
+
+def layout(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, list[str]]) -> dict[str, Any]:
+    """The table: ``task`` (the key), ``tasks`` (columns), ``others`` (swept keys besides controller and task),
+    ``lines`` (each ``(controller, *others)``), ``cells`` ``{(line, task): row or None}``, ``failed`` and
+    ``missing`` (descriptions of the jobs that failed and of the grid points no job folder holds)."""
+    tkey = task_key(keys)
+    assert tkey is not None
+    others = [k for k in keys if k not in (CONTROLLER_KEY, tkey)]
+    value = {id(row): tuple(str(row.get(k)) for k in keys) for row in rows}
+    tasks = _order([str(r.get(tkey)) for r in rows] + grid.get(tkey, []), grid.get(tkey, []))
+    lines_seen = [(str(r.get(CONTROLLER_KEY)), *(str(r.get(k)) for k in others)) for r in rows]
+    if all(k in grid for k in keys):
+        expected = list(itertools.product(*(grid[k] for k in keys)))
+        lines_seen += [
+            (p[keys.index(CONTROLLER_KEY)], *(p[keys.index(k)] for k in others)) for p in expected
+        ]
+    else:
+        expected = []
+    line_axes = [grid.get(CONTROLLER_KEY, []), *(grid.get(k, []) for k in others)]
+    lines = sorted(dict.fromkeys(lines_seen), key=lambda line: tuple(
+        (axis.index(v) if v in axis else len(axis), _num(v)) for v, axis in zip(line, line_axes)))
+    cells: dict[tuple, dict[str, Any] | None] = {}
+    for row in rows:
+        line = (str(row.get(CONTROLLER_KEY)), *(str(row.get(k)) for k in others))
+        cells.setdefault((line, str(row.get(tkey))), row)  # the first job of a grid point
+    present = set(value.values())
+    missing = [", ".join(_label(k, v) for k, v in zip(keys, p)) for p in expected if p not in present]
+    failed = [f"{row['job']} ({', '.join(_label(k, row.get(k)) for k in keys)}): {row['error']}"
+              for row in rows if row["status"] != "ok"]  # fmt: skip
+    return {"task": tkey, "tasks": tasks, "others": others, "lines": lines, "cells": cells, "failed": failed,
+            "missing": missing}  # fmt: skip
+
+
+def _num(value: str) -> tuple:
+    try:
+        return (0, float(value), "")
+    except ValueError:
+        return (1, 0.0, value)
+
+
+def samples_to_solve(rows: list[dict[str, Any]], keys: list[str]) -> dict[tuple, float | None]:
+    """Per (controller, task, other swept keys but K): the smallest K whose finished job reached 95% success;
+    None where none did."""
+    group_keys = [k for k in keys if k != SAMPLES_KEY]
+    found: dict[tuple, float | None] = {}
+    for row in rows:
+        group = tuple(str(row.get(k)) for k in group_keys)
+        found.setdefault(group, None)
+        if row["status"] == "ok" and row.get("success") is not None and float(row["success"]) >= SOLVED - 1e-12:
+            k = float(row[SAMPLES_KEY])
+            found[group] = k if found[group] is None else min(found[group], k)
+    return found
+
+
+def write_markdown(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, list[str]], out: Path) -> Path:
+    """``benchmark.md``: the controller x task table, samples to solve (if K is swept), failed and missing jobs."""
+    t = layout(rows, keys, grid)
+    head = [CONTROLLER_KEY, *t["others"], *t["tasks"]]
+    lines = ["# Benchmark", "", "Each cell: success k/n [Wilson 95% interval] · median swing-up time [bootstrap 95% "
+             "interval over the successful episodes] s.", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]  # fmt: skip
+    for line in t["lines"]:
+        cells = [cell(t["cells"].get((line, task))) for task in t["tasks"]]
+        lines.append("| " + " | ".join([*line, *cells]) + " |")
+    ok = sum(row["status"] == "ok" for row in rows)
+    lines += ["", f"{len(rows)} jobs: {ok} finished, {len(t['failed'])} failed, {len(t['missing'])} missing."]
+    if SAMPLES_KEY in keys:
+        group_keys = [k for k in keys if k != SAMPLES_KEY]
+        lines += ["", f"## Samples to solve (smallest K with success >= {SOLVED:.0%})", "",
+                  "| " + " | ".join(group_keys) + " | K |", "|" + "---|" * (len(group_keys) + 1)]  # fmt: skip
+        for group, k in sorted(samples_to_solve(rows, keys).items()):
+            lines.append("| " + " | ".join(group) + f" | {'none' if k is None else f'{k:g}'} |")
+    if t["failed"]:
+        lines += ["", "Failed jobs:", *[f"- {item}" for item in t["failed"]]]
+    if t["missing"]:
+        lines += ["", "Missing jobs (no job folder):", *[f"- {item}" for item in t["missing"]]]
+    path = out / "benchmark.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def plot_samples(rows: list[dict[str, Any]], keys: list[str], out: Path) -> Path:
+    """``benchmark_samples.png``: success rate against K (log axis), one panel per task, one line per controller
+    (and other swept setting), the Wilson 95% interval as a band; finished jobs only."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tkey = task_key(keys)
+    series_keys = [k for k in keys if k not in (tkey, SAMPLES_KEY)]
+    tasks = list(dict.fromkeys(str(r.get(tkey)) for r in rows))
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks), 3.6), squeeze=False, constrained_layout=True)
+    for ax, task in zip(axes[0], tasks):
+        done = [r for r in rows if str(r.get(tkey)) == task and r["status"] == "ok" and r.get("success") is not None]
+        for series in dict.fromkeys(tuple(str(r.get(k)) for k in series_keys) for r in done):
+            pts = sorted((float(r[SAMPLES_KEY]), float(r["success"]), *(r.get("success_ci95") or (math.nan,) * 2))
+                         for r in done if tuple(str(r.get(k)) for k in series_keys) == series)  # fmt: skip
+            k, rate, lo, hi = zip(*pts)
+            (line,) = ax.plot(k, rate, "o-", label=" ".join(series))
+            ax.fill_between(k, lo, hi, color=line.get_color(), alpha=0.2)
+        ax.axhline(SOLVED, color="gray", linestyle=":", linewidth=1)
+        ax.set_xscale("log", base=2)
+        ax.set(title=task, xlabel="samples K", ylabel="success rate", ylim=(-0.02, 1.02))
+        ax.legend(fontsize=8)
+    path = out / "benchmark_samples.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def write(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, list[str]], out: Path) -> list[Path]:
+    """The benchmark's files for a sweep that varies the controller and the task (else nothing)."""
+    if not rows or task_key(keys) is None:
+        return []
+    written = [write_markdown(rows, keys, grid, out)]
+    if SAMPLES_KEY in keys:
+        written.append(plot_samples(rows, keys, out))
+    return written
