@@ -1,0 +1,158 @@
+"""torch_mppi/benchmark.py through the report: a hand-made benchmark sweep (finished, failed, died and missing
+jobs) gives the expected benchmark.md; conf/benchmark/ and conf/task/ compose; the smoke suite end to end."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra_util import REPO, compose_cfg, env
+from omegaconf import OmegaConf
+
+from torch_mppi.benchmark import cell, samples_to_solve
+from torch_mppi.report import collect, report, sweep_grid
+
+PARAMS = {"controller": "mppi,cem", "+task": "cartpole,acrobot20", "controller.num_samples": "32,64"}
+
+
+def ok(k: int, n: int, lo: float, hi: float, t=None, t_ci=(None, None)) -> dict:
+    return {"status": "ok", "episodes": n, "successes": k, "success": k / n, "success_ci95": [lo, hi],
+            "swingup_time": t, "swingup_time_ci95": list(t_ci), "cost": 1.0}  # fmt: skip
+
+
+@pytest.fixture
+def sweep(tmp_path) -> Path:
+    sweep = tmp_path / "multirun"
+    sweep.mkdir()
+    hydra = {"sweeper": {"params": PARAMS}, "overrides": {"task": ["+benchmark=swingup"]}}
+    OmegaConf.save(OmegaConf.create({"hydra": hydra}), sweep / "multirun.yaml")
+    jobs = [
+        ("mppi", "cartpole", "32", ok(18, 20, 0.699, 0.972, 2.345, (2.1, 2.61))),
+        ("mppi", "cartpole", "64", ok(20, 20, 0.839, 1.0, 2.0, (1.9, 2.2))),
+        ("mppi", "acrobot20", "32", ok(0, 20, 0.0, 0.161)),
+        ("mppi", "acrobot20", "64", ok(19, 20, 0.764, 0.991, 4.5, (4.0, 5.25))),
+        ("cem", "cartpole", "32", {"status": "config_error", "error": "config error: x=1 is not accepted"}),
+        ("cem", "cartpole", "64", None),  # died before writing metrics.json
+        ("cem", "acrobot20", "64", ok(10, 20, 0.299, 0.701, 6.0, (5.0, 7.0))),
+    ]  # cem acrobot20 K=32 has no folder: missing
+    for num, (controller, task, k, metrics) in enumerate(jobs):
+        job = sweep / str(num)
+        (job / ".hydra").mkdir(parents=True)
+        overrides = [f"controller={controller}", f"+task={task}", f"controller.num_samples={k}", "+benchmark=swingup"]
+        OmegaConf.save(OmegaConf.create(overrides), job / ".hydra" / "overrides.yaml")
+        if metrics is not None:
+            (job / "metrics.json").write_text(json.dumps(metrics))
+    return sweep
+
+
+EXPECTED = """\
+# Benchmark
+
+Each cell: success k/n [Wilson 95% interval] · median swing-up time [bootstrap 95% interval over the successful \
+episodes] s.
+
+| controller | controller.num_samples | cartpole | acrobot20 |
+|---|---|---|---|
+| mppi | 32 | success 18/20 [0.70-0.97] · swing-up 2.35 [2.10-2.61] s | success 0/20 [0.00-0.16] · no swing-up |
+| mppi | 64 | success 20/20 [0.84-1.00] · swing-up 2.00 [1.90-2.20] s | \
+success 19/20 [0.76-0.99] · swing-up 4.50 [4.00-5.25] s |
+| cem | 32 | failed | missing |
+| cem | 64 | failed | success 10/20 [0.30-0.70] · swing-up 6.00 [5.00-7.00] s |
+
+7 jobs: 5 finished, 2 failed, 1 missing.
+
+## Samples to solve (smallest K with success >= 95%)
+
+| controller | task | K |
+|---|---|---|
+| cem | acrobot20 | none |
+| cem | cartpole | none |
+| mppi | acrobot20 | 64 |
+| mppi | cartpole | 64 |
+
+Failed jobs:
+- 4 (controller=cem, task=cartpole, controller.num_samples=32): config error: x=1 is not accepted
+- 5 (controller=cem, task=cartpole, controller.num_samples=64): no metrics.json (the job died before writing it)
+
+Missing jobs (no job folder):
+- controller=cem, task=acrobot20, controller.num_samples=32
+"""
+
+
+def test_sweep_grid_reads_the_sweepers_params(sweep):
+    assert sweep_grid(sweep) == {"controller": ["mppi", "cem"], "task": ["cartpole", "acrobot20"],
+                                 "controller.num_samples": ["32", "64"]}  # fmt: skip
+
+
+def test_report_writes_the_expected_benchmark_md(sweep, tmp_path):
+    result = report(sweep, tmp_path / "out")
+    assert [p.name for p in result["benchmark"]] == ["benchmark.md", "benchmark_samples.png"]
+    assert (tmp_path / "out" / "benchmark.md").read_text() == EXPECTED
+    assert (tmp_path / "out" / "benchmark_samples.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (tmp_path / "out" / "report.md").is_file()  # the plain report is still written
+
+
+def test_samples_to_solve_is_the_smallest_k_at_95_percent(sweep):
+    rows, keys = collect(sweep)
+    assert samples_to_solve(rows, keys)[("mppi", "acrobot20")] == 64.0  # 19/20 = 95% counts, 0/20 does not
+
+
+def test_a_sweep_without_a_controller_and_task_gets_no_benchmark(tmp_path):
+    sweep = tmp_path / "multirun"
+    (sweep / "0" / ".hydra").mkdir(parents=True)
+    OmegaConf.save(OmegaConf.create({"hydra": {"overrides": {"task": ["sim.seed=0"]}}}), sweep / "multirun.yaml")
+    OmegaConf.save(OmegaConf.create(["sim.seed=0"]), sweep / "0" / ".hydra" / "overrides.yaml")
+    (sweep / "0" / "metrics.json").write_text(json.dumps(ok(1, 1, 0.2, 1.0, 3.0, (3.0, 3.0))))
+    assert report(sweep)["benchmark"] == [] and not (sweep / "benchmark.md").exists()
+
+
+def test_cell_of_a_single_episode_job():
+    assert cell({"status": "ok", "success": True, "swingup_time": 3.0}) == "success 1/1 · swing-up 3.00 s"
+
+
+@pytest.mark.parametrize("suite", ["swingup", "samples", "robustness", "robustness_noise", "sensitivity", "smoke"])
+def test_every_suite_and_task_composes(suite):
+    params = OmegaConf.load(REPO / "conf" / "benchmark" / f"{suite}.yaml").hydra.sweeper.params
+    tasks, controllers = str(params["+task"]).split(","), str(params["controller"]).split(",")
+    for i in range(max(len(tasks), len(controllers))):  # every task and every controller once
+        task, controller = tasks[i % len(tasks)], controllers[i % len(controllers)]
+        cfg = compose_cfg(f"+benchmark={suite}", f"+task={task}", f"controller={controller}")
+        assert cfg.sim.seed == 1000 and cfg.recording.enabled is False
+        assert cfg.controller.name == controller and cfg.sim.episodes == (4 if suite == "smoke" else 20)
+
+
+@pytest.mark.parametrize("task, system, u_max, duration", [
+    ("cartpole", "cartpole", 50.0, 5.0), ("acrobot20", "acrobot", 20.0, 10.0), ("acrobot10", "acrobot", 10.0, 10.0),
+    ("two_link_arm", "two_link_arm", 20.0, 10.0), ("pendulum", "pendulum", 5.0, 5.0),
+])  # fmt: skip
+def test_tasks_set_system_bounds_and_duration(task, system, u_max, duration):
+    cfg = compose_cfg(f"+task={task}", "controller=cem")
+    assert (cfg.system.name, cfg.system.u_max, cfg.sim.duration) == (system, u_max, duration)
+    assert cfg.cost.name == "swingup"
+    if system == "cartpole":  # the per-system tuning and the tuned presets follow the task's system
+        assert cfg.noise.std == 20.0 and cfg.controller.min_std == 4.0
+
+
+@pytest.mark.slow
+@pytest.mark.cli
+def test_smoke_benchmark_end_to_end_through_the_report(tmp_path):
+    sweep = tmp_path / "smoke"
+    run = subprocess.run([sys.executable, "-m", "torch_mppi.run", "-m", "+benchmark=smoke", f"hydra.sweep.dir={sweep}"],
+                         cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=150)  # fmt: skip
+    assert run.returncode == 0, run.stderr[-2000:]
+    rep = subprocess.run([sys.executable, "-m", "torch_mppi.report", str(sweep)], cwd=tmp_path, env=env(),
+                         capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert rep.returncode == 0, rep.stderr[-2000:]
+    text = (sweep / "benchmark.md").read_text()
+    assert "| controller | cartpole | pendulum |" in text and "4 jobs: 4 finished, 0 failed, 0 missing." in text
+    for controller in ("mppi", "cem"):
+        line = next(line for line in text.splitlines() if line.startswith(f"| {controller} |"))
+        assert line.count("success ") == 2 and line.count("/4 [") == 2
+    metrics = json.loads(next(sweep.glob("*/metrics.json")).read_text())
+    assert metrics["episodes"] == 4 and metrics["duration"] == 1.0
+    for name in ("swingup_time_ci95", "time_upright", "peak_u", "control_rate", "control_hf_share", "ess_share"):
+        assert name in metrics, name
+    assert 0.0 < metrics["ess_share"] <= 1.0 and metrics["peak_u"] > 0.0
