@@ -23,6 +23,7 @@ def options(group: str) -> list[str]:
 
 
 GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir())  # every group is composed below
+ADDED_GROUPS = ("task", "benchmark")
 
 
 def test_conf_dir_is_the_checkouts():
@@ -35,10 +36,11 @@ def test_every_option_composes_and_builds(group_option):
     group, option = group_option
     # a cost made for one system (arm_reach: a URDF arm's) is built with that system
     own = [f"system={s}" for s in options("system") if group == "cost" and option.startswith(f"{s}_")]
-    cfg = compose_cfg(f"{group}={option}", *own[:1], *TINY)
+    added = "+" if group in ADDED_GROUPS else ""  # groups outside config.yaml's defaults list: +task=, +benchmark=
+    cfg = compose_cfg(f"{added}{group}={option}", *own[:1], *TINY)
     built = build(cfg)
     assert built.controller.num_samples == 8
-    assert built.x0.shape == (built.model.nx,)
+    assert built.x0.shape == ((cfg.sim.episodes,) if cfg.sim.episodes > 1 else ()) + (built.model.nx,)
     OmegaConf.to_yaml(cfg, resolve=True)  # every interpolation resolves
 
 
