@@ -87,6 +87,14 @@ def test_sweep_grid_reads_the_sweepers_params(sweep):
                                  "controller.num_samples": ["32", "64"]}  # fmt: skip
 
 
+def test_a_value_on_the_command_line_replaces_the_grids(tmp_path):
+    hydra = {"sweeper": {"params": PARAMS}, "overrides": {"task": ["+benchmark=samples", "controller=mppi",
+                                                                   "controller.num_samples=8,16"]}}  # fmt: skip
+    OmegaConf.save(OmegaConf.create({"hydra": hydra}), tmp_path / "multirun.yaml")
+    assert sweep_grid(tmp_path) == {"controller": ["mppi"], "task": ["cartpole", "acrobot20"],
+                                    "controller.num_samples": ["8", "16"]}  # fmt: skip
+
+
 def test_report_writes_the_expected_benchmark_md(sweep, tmp_path):
     result = report(sweep, tmp_path / "out")
     assert [p.name for p in result["benchmark"]] == ["benchmark.md", "benchmark_samples.png"]

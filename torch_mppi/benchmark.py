@@ -162,6 +162,9 @@ def plot_samples(rows: list[dict[str, Any]], keys: list[str], out: Path) -> Path
             ax.fill_between(k, lo, hi, color=line.get_color(), alpha=0.2)
         ax.axhline(SOLVED, color="gray", linestyle=":", linewidth=1)
         ax.set_xscale("log", base=2)
+        ks = sorted({float(r[SAMPLES_KEY]) for r in done})
+        ax.set_xticks(ks, [f"{k:g}" for k in ks])
+        ax.minorticks_off()
         ax.set(title=task, xlabel="samples K", ylabel="success rate", ylim=(-0.02, 1.02))
         ax.legend(fontsize=8)
     path = out / "benchmark_samples.png"

@@ -41,7 +41,8 @@ def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
 
 def sweep_grid(sweep_dir: Path) -> dict[str, list[str]]:
     """Each swept key and its values in order, read from the sweep's ``multirun.yaml``: the sweeper's ``params``
-    (a ``conf/benchmark/`` grid) and the command line's sweeps (``a=1,2``, ``a=range(3)``, ...)."""
+    (a ``conf/benchmark/`` grid) and the command line's sweeps (``a=1,2``, ``a=range(3)``, ...); a key of the
+    grid given one value on the command line keeps that value only."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     path = Path(sweep_dir) / "multirun.yaml"
@@ -52,9 +53,14 @@ def sweep_grid(sweep_dir: Path) -> dict[str, list[str]]:
     params = OmegaConf.to_container(params, resolve=False) if isinstance(params, DictConfig) else {}
     items = [f"{k}={v}" for k, v in params.items()]
     items += OmegaConf.to_container(hydra_node.overrides.task, resolve=False)
-    parsed = OverridesParser.create().parse_overrides(items)
-    return {o.get_key_element().lstrip("+~"): list(o.sweep_string_iterator()) for o in parsed
-            if o.is_sweep_override()}  # fmt: skip
+    grid: dict[str, list[str]] = {}
+    for o in OverridesParser.create().parse_overrides(items):  # the command line's come last and win
+        key = o.get_key_element().lstrip("+~")
+        if o.is_sweep_override():
+            grid[key] = list(o.sweep_string_iterator())
+        elif key in grid:  # a single value given on the command line replaces the grid's values
+            grid[key] = [o.get_value_element_as_str()]
+    return grid
 
 
 def swept_keys(sweep_dir: Path) -> list[str]:
