@@ -269,10 +269,10 @@ def family_table(args) -> str:
             own = {"lambda_": LAMBDA, "temperature": "absolute"} if "lambda_" in settings_of(cls) else {}
             ctrl = cls(model, swingup_cost(model), GaussianNoise(1, std=3.0), num_samples=K, horizon=args.horizon,
                        dt=DT, integrator=args.integrator, compile=True, **own)
-            compile_s[name] = first_call(lambda c=ctrl: c.command(x))
+            compile_s[name] = first_call(lambda c=ctrl, x=x: c.command(x))
             if not ctrl.compiled:
                 raise SystemExit(f"{name} did not compile")
-            fns[name] = lambda c=ctrl: c.command(x)
+            fns[name] = lambda c=ctrl, x=x: c.command(x)
         t = interleaved(fns, args.rounds, 5)
         cells = [f"{1e3 * t[n]:.3f} ms ({t[n] / t['mppi']:.2f}x)" for n in names]
         rows.append(f"| {K} | " + " | ".join(cells) + " |")

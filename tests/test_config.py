@@ -36,8 +36,13 @@ def test_every_option_composes_and_builds(group_option):
     group, option = group_option
     # a cost made for one system (arm_reach: a URDF arm's) is built with that system
     own = [f"system={s}" for s in options("system") if group == "cost" and option.startswith(f"{s}_")]
+    if group == "tuned":  # a controller's preset for a system: CONTROLLER_SYSTEM, chosen by the two
+        controller = next(c for c in options("controller") if option.startswith(f"{c}_"))
+        own = [f"controller={controller}", f"system={option.removeprefix(controller + '_')}"]
+        option = None
     added = "+" if group in ADDED_GROUPS else ""  # groups outside config.yaml's defaults list: +task=, +benchmark=
-    cfg = compose_cfg(f"{added}{group}={option}", *own[:1], *TINY)
+    chosen = [] if option is None else [f"{added}{group}={option}"]
+    cfg = compose_cfg(*chosen, *(own if group == "tuned" else own[:1]), *TINY)
     built = build(cfg)
     assert built.controller.num_samples == 8
     assert built.x0.shape == ((cfg.sim.episodes,) if cfg.sim.episodes > 1 else ()) + (built.model.nx,)

@@ -46,7 +46,8 @@ class SmoothMPPI(MPPI):
         super().__init__(*args, **kwargs)
         # [last, plan, entering] resampled at +control_dt: the next command's last and plan
         positions = torch.arange(self.horizon + 1, dtype=torch.float64) + self.control_dt / self.dt
-        self.smooth_shift = resampling_matrix(positions, self.horizon + 2).to(dtype=self.model.dtype, device=self.model.device)
+        matrix = resampling_matrix(positions, self.horizon + 2)
+        self.smooth_shift = matrix.to(dtype=self.model.dtype, device=self.model.device)
 
     def init_state(self, batch_shape: tuple[int, ...] = ()) -> SmoothState:
         plan = super().init_state(batch_shape).plan
