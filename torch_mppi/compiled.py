@@ -29,7 +29,6 @@ compiler, an unsupported operation), a warning is given once and the command run
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 import warnings
@@ -39,7 +38,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from torch_mppi.controllers.base import use_compiled_engine
+from torch_mppi.controllers.base import state_tensors, use_compiled_engine
 from torch_mppi.inductor import compile_graph
 from torch_mppi.integrators import EVALUATIONS
 
@@ -148,10 +147,12 @@ class CompiledEngine:
                 warn_once(exc)
         return c.run_stages(x, state, draws, c.sample_stage, c.rollout_stage, c.finish_stage)
 
-    def _call(self, name: Any, fn: Callable, inputs: list[Tensor]) -> tuple[Tensor, ...]:
-        """Run the graph ``name`` (compiling ``fn`` first if needed) on ``inputs``, made contiguous (the graphs
-        are specialised to contiguous inputs)."""
-        inputs = [t if t.is_contiguous() else t.contiguous() for t in inputs]
+    def _call(self, name: Any, fn: Callable, inputs: list[Tensor], check: bool = True) -> tuple[Tensor, ...]:
+        """Run the graph ``name`` (compiling ``fn`` first if needed) on ``inputs``, made contiguous unless
+        ``check`` is false (the graphs are specialised to contiguous inputs; the rollout's pieces are contiguous
+        outputs of other graphs already)."""
+        if check:
+            inputs = [t if t.is_contiguous() else t.contiguous() for t in inputs]
         graph = self._graphs.get(name)
         if graph is None:
             start = time.perf_counter()
@@ -162,9 +163,8 @@ class CompiledEngine:
 
     def _run_compiled(self, x: Tensor, state: Any, draws: list[Tensor]) -> Any:
         c = self.controller
-        fields_ = [getattr(state, f.name) for f in dataclasses.fields(state)]
-        key = (x.shape, x.dtype, x.device, draws[0].shape, draws[0].dtype,
-               *(v for t in fields_ for v in (t.shape, t.dtype)), *c.compile_key())
+        key = (x.shape, x.dtype, x.device, draws[0].shape, draws[0].dtype, c.State,
+               *(t.shape for t in state_tensors(state)), *c.compile_key())
         if self._key is None or not _same(key, self._key):
             self._key, self._graphs = key, {}
 
@@ -176,7 +176,8 @@ class CompiledEngine:
             lengths = chunk_lengths(controls.shape[0], EVALUATIONS.get(c.integrator_name, 4), self.chunk)
             kept: list[Tensor] | None = [] if c.keep_states else None
             for length, piece in zip(lengths, controls.split(lengths)):  # pieces of a contiguous (T, ...)
-                rollout_state, *states = self._call(("rollout", length), c.rollout_stage, [rollout_state, piece])
+                rollout_state, *states = self._call(("rollout", length), c.rollout_stage, [rollout_state, piece],
+                                                    check=False)
                 if kept is not None:
                     kept.append(states[0])
             return (rollout_state,) if kept is None else (rollout_state, torch.cat(kept, dim=-2))

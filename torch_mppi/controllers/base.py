@@ -49,9 +49,15 @@ class PlanState:
     plan: Tensor
 
 
+_field_names: dict[type, tuple[str, ...]] = {}
+
+
 def state_tensors(state: Any) -> tuple[Tensor, ...]:
     """The fields of a state dataclass, in order (a shallow tuple: no copies)."""
-    return tuple(getattr(state, f.name) for f in fields(state))
+    names = _field_names.get(type(state))
+    if names is None:
+        names = _field_names[type(state)] = tuple(f.name for f in fields(state))
+    return tuple(getattr(state, name) for name in names)
 
 
 def keep_where(keep: Tensor, old: Any, new: Any) -> Any:
@@ -254,7 +260,12 @@ class SamplingController:
     compilable: ClassVar[bool] = True
     #: attributes that change while the controller runs (not settings: they do not key compiled graphs)
     RUNTIME = frozenset({"state", "generator", "engine", "last_samples", "last_weights", "last_updated_plan",
-                         "kept_plan_count", "_diag_names"})
+                         "kept_plan_count", "_diag_names", "_settings_version"})
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name not in self.RUNTIME:  # a setting: compiled graphs built before it changed are stale
+            self.__dict__["_settings_version"] = self.__dict__.get("_settings_version", 0) + 1
+        object.__setattr__(self, name, value)
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
@@ -315,6 +326,8 @@ class SamplingController:
         self.knot_to_step = self._interpolation_matrix()  # (N * substeps, N)
         self.shift_matrix = self._shift_matrix()  # (N, N + 1)
         self.nominal_coefficients = self._sample_coefficients()
+        self.round_scales = [torch.tensor(self.noise_decay**i, dtype=model.dtype, device=model.device)
+                             for i in range(self.iterations)]  # the noise's scale in each round
         self.compile_chunk = None if compile_chunk is None else _checks.at_least("compile_chunk", compile_chunk, 1)
         self.generator = torch.Generator(device=model.device).manual_seed(seed)
         self.state: Any = None
@@ -350,10 +363,10 @@ class SamplingController:
         return None if self.state is None else self.state.plan
 
     def compile_key(self) -> tuple:
-        """What the compiled stages depend on besides shapes: every setting (tensors and other objects by
-        identity, plain values by value); the graphs are rebuilt when any of it changes."""
-        settings = sorted((k, v) for k, v in vars(self).items() if k not in self.RUNTIME)
-        return (self.model.params, *(item for k, v in settings for item in (k, v)))
+        """What the compiled stages depend on besides shapes: the settings (every attribute but the
+        :attr:`RUNTIME` ones; setting one counts as a change) and the model's parameters; the graphs are rebuilt
+        when any of it changes. (Changing a setting's tensor in place is not seen: set a new one.)"""
+        return (self._settings_version, self.model.params)
 
     # -- the plan ---------------------------------------------------------------------------------
     def _interpolation_matrix(self) -> Tensor:
@@ -432,7 +445,9 @@ class SamplingController:
     def perturbations(self, drawn: Tensor, batch_shape: tuple[int, ...], scale: Tensor) -> Tensor:
         """``scale * eps``, ``eps ~`` the noise, as ``(..., K, N, nu)`` (a view of ``(N, ..., K, nu)``)."""
         eps = self.noise.transform(self.noise_shape(batch_shape), drawn)
-        return (eps * scale).movedim(0, -2)
+        if self.noise_decay != 1.0:  # (every round's scale is 1 otherwise: a product less per element)
+            eps = eps * scale
+        return eps.movedim(0, -2)
 
     def perturb(self, state: Any, drawn: Tensor, scale: Tensor) -> Tensor:
         """The sampled knots ``(..., K, N, nu)`` before clamping; ``scale`` multiplies the noise."""
@@ -537,7 +552,7 @@ class SamplingController:
         kept = None
         for i, drawn in enumerate(draws):
             around = self.State(*fields_).plan  # the plan this round samples around
-            out, knots, clamped, states = round_(fields_, drawn, x.new_tensor(self.noise_decay**i))
+            out, knots, clamped, states = round_(fields_, drawn, self.round_scales[i])
             fields_ = out[4 : 4 + n]
             kept_plan = out[4 + 2 * n + self._diag_names.index("kept_plan")]
             kept = kept_plan if kept is None else kept + kept_plan

@@ -73,6 +73,8 @@ class MPPI(SamplingController):
     """
 
     name = "mppi"
+    #: whether :meth:`log_weights` is unchanged by adding a constant to every cost (a softmax of ``-S / lambda``)
+    shift_invariant: bool = True
 
     def __init__(
         self,
@@ -102,8 +104,11 @@ class MPPI(SamplingController):
         """Normalised weights ``(..., K)`` (0 for non-finite samples); ``offset (..., K)`` is added to the
         log-weights (the information term, which does not scale with lambda)."""
         finite = torch.isfinite(cost)
-        lowest = torch.where(finite, cost, torch.full_like(cost, math.inf)).amin(-1, keepdim=True)
-        safe = torch.where(finite, cost, torch.where(torch.isfinite(lowest), lowest, torch.zeros_like(lowest)))
+        if self.shift_invariant:  # a non-finite sample's cost is replaced, its weight set to 0 below
+            safe = torch.where(finite, cost, torch.zeros_like(cost))
+        else:  # replaced by the lowest finite cost, so that it changes no minimum the weighting takes
+            lowest = torch.where(finite, cost, torch.full_like(cost, math.inf)).amin(-1, keepdim=True)
+            safe = torch.where(finite, cost, torch.where(torch.isfinite(lowest), lowest, torch.zeros_like(lowest)))
         logits = torch.where(finite, self.log_weights(safe, lam) + offset, torch.full_like(cost, -math.inf))
         any_finite = finite.any(-1, keepdim=True)
         logits = torch.where(any_finite, logits, torch.zeros_like(logits))

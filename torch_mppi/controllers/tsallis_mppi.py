@@ -40,6 +40,7 @@ class TsallisMPPI(MPPI):
     """
 
     name = "tsallis_mppi"
+    shift_invariant = False  # the weights are of S - S_min
 
     def __init__(self, *args, q: float = 2.0, **kwargs) -> None:
         if not isinstance(q, (int, float)) or not math.isfinite(q) or q <= 0:
