@@ -1,7 +1,11 @@
 import math
+import warnings
 
+import pytest
 import torch
 
+import torch_mppi.compiled as compiled
+from torch_mppi import MPPI, GaussianNoise
 from torch_mppi.costs import CappedQuadratic, ControlQuadratic, EnergyError, QuadraticState, TipDistance, swingup_cost
 from torch_mppi.lqr import dare, discretize, linearize, upright_lqr_value
 from torch_mppi.systems import Acrobot, CartPole
@@ -53,3 +57,54 @@ def test_swingup_cost_is_zero_only_at_the_upright():
         assert float(cost.running(system.upright(), u)) < 1e-12
         assert float(cost.terminal(system.upright())) < 1e-12
         assert float(cost.running(system.hanging(), u)) > 1.0
+
+
+COSTS = {
+    "QuadraticState": lambda s: QuadraticState(s, [1.0, 0.1, 1.0, 0.1]),
+    "ControlQuadratic": lambda s: ControlQuadratic(s.nu, 0.5, dtype=s.dtype),
+    "EnergyError": lambda s: EnergyError(s),
+    "TipDistance": lambda s: TipDistance(s),
+    "CappedQuadratic": lambda s: CappedQuadratic(s, torch.eye(4, dtype=s.dtype) * 10.0, cap=5.0),
+    "swingup_cost": lambda s: swingup_cost(s),
+}
+
+
+def traced_only(fn, inputs):
+    """What compiling does up to TorchInductor: the stage traced to a graph of ATen operations (where a cost or
+    model that cannot be compiled fails), the graph then run as Python."""
+    from torch.fx.experimental.proxy_tensor import make_fx
+
+    from torch_mppi.systems.base import as_numbers
+
+    with as_numbers():
+        return make_fx(fn)(*inputs)
+
+
+def command_without_fallback(model, cost, monkeypatch, **settings):
+    monkeypatch.setattr(compiled, "_warned", False)  # a fallback warns here even after another test's
+    ctrl = MPPI(model, cost, GaussianNoise(model.nu, std=1.0, dtype=model.dtype), num_samples=32, horizon=3,
+                dt=0.02, integrator="euler", compile=True, **settings)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        u, _ = ctrl.command(model.hanging() + 0.1)
+    assert not [w for w in caught if "torch_mppi" in str(w.message)]
+    assert ctrl.compiled and ctrl.compile_seconds > 0
+    assert u.shape == (model.nu,) and bool(torch.isfinite(u).all())
+    return ctrl
+
+
+@pytest.mark.parametrize("system", [CartPole, Acrobot])
+@pytest.mark.parametrize("name", list(COSTS))
+def test_every_cost_alone_traces_for_compiling(system, name, monkeypatch):
+    """A fresh model (nothing called it before) with one cost: every stage of the command traces."""
+    monkeypatch.setattr(compiled, "compile_graph", traced_only)
+    model = system(dtype=F64)
+    command_without_fallback(model, COSTS[name](model), monkeypatch)
+
+
+@pytest.mark.parametrize("system", [CartPole, Acrobot])
+@pytest.mark.parametrize("name", ["QuadraticState", "swingup_cost"])
+def test_costs_compile_without_falling_back(system, name, monkeypatch):
+    """Compiled by TorchInductor: the swing-up cost holds every state term but the plain quadratic."""
+    model = system(dtype=F64)
+    command_without_fallback(model, COSTS[name](model), monkeypatch)

@@ -121,3 +121,19 @@ def test_state_error_wraps_angles():
 def test_bad_parameters_are_refused(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+@pytest.mark.parametrize("system", [CartPole, Acrobot, Pendulum])
+def test_to_takes_what_tensor_to_takes_and_starts_from_the_values_as_given(system):
+    built = system(dtype=F64, u_max=0.1)
+    x = random_states(20)[:, : built.nx]
+    u = torch.randn(20, built.nu, dtype=F64)
+    single = system(dtype=torch.float32, u_max=0.1)
+    for moved in (single.to(F64), single.to(dtype=F64), single.to("cpu", F64), single.to(torch.zeros(1, dtype=F64))):
+        assert moved.dtype == F64 and moved.device == torch.device("cpu")
+        assert torch.equal(moved.dynamics(x, u), built.dynamics(x, u))  # g = 9.81 exactly, not 9.8100004
+        assert torch.equal(moved.u_max, built.u_max) and torch.equal(moved.u_min, built.u_min)
+        assert all(torch.equal(moved.params[k], built.params[k]) for k in built.params)
+    assert single.dtype == torch.float32  # a copy: the original is unchanged
+    with pytest.raises(ValueError, match="dtype=torch.int64"):
+        single.to(torch.int64)

@@ -200,23 +200,26 @@ class ControlAffineSystem:
                 f"accepted are {sorted(self.defaults)}"
             )
         dtype = dtype or torch.get_default_dtype()
-        self.params: dict[str, Tensor] = {}
-        for name, default in self.defaults.items():
-            value = torch.as_tensor(params.get(name, default), dtype=dtype, device=device)
+        values = {name: params.get(name, default) for name, default in self.defaults.items()}
+        for name, value in values.items():
+            t = torch.as_tensor(value, dtype=torch.float64)
             zero_ok = name in self.may_be_zero
-            if not bool(torch.isfinite(value).all()) or bool((value < 0).any() if zero_ok else (value <= 0).any()):
+            if not bool(torch.isfinite(t).all()) or bool((t < 0).any() if zero_ok else (t <= 0).any()):
                 accepted = ">= 0" if zero_ok else "> 0"
                 raise ValueError(
-                    f"{type(self).__name__} parameter {name}={value.tolist()}: a finite value {accepted} is accepted"
+                    f"{type(self).__name__} parameter {name}={t.tolist()}: a finite value {accepted} is accepted"
                 )
-            self.params[name] = value
-        u_max = self.default_u_max if u_max is None else u_max
-        u_max_t = torch.as_tensor(u_max, dtype=dtype, device=device).expand(self.nu).clone()
-        u_min_t = -u_max_t if u_min is None else torch.as_tensor(u_min, dtype=dtype, device=device).expand(self.nu)
-        u_min_t = u_min_t.clone()
-        if not bool(torch.all(u_min_t < u_max_t)):
-            raise ValueError(f"u_min={u_min_t.tolist()} and u_max={u_max_t.tolist()}: u_min < u_max is required")
-        self.u_min, self.u_max = u_min_t, u_max_t
+        self._set_params(values, dtype, device)
+        self._bounds = (self.default_u_max if u_max is None else u_max, u_min)  # as given
+        self._set_bounds(dtype, device)
+        if not bool(torch.all(self.u_min < self.u_max)):
+            raise ValueError(f"u_min={self.u_min.tolist()} and u_max={self.u_max.tolist()}: u_min < u_max is required")
+
+    def _set_bounds(self, dtype: torch.dtype, device) -> None:
+        u_max, u_min = self._bounds
+        self.u_max = torch.as_tensor(u_max, dtype=dtype, device=device).expand(self.nu).clone()
+        self.u_min = -self.u_max if u_min is None else torch.as_tensor(u_min, dtype=dtype, device=device).expand(
+            self.nu).clone()
 
     # -- parameters -------------------------------------------------------------------------------
     def __getattr__(self, name: str) -> Tensor:
@@ -225,22 +228,28 @@ class ControlAffineSystem:
             return params[name]
         raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
 
-    def coefficients(self) -> dict[str, Tensor]:
-        """Constants derived from the parameters, computed once: tensors of the system's dtype (0-d where the
-        parameters are scalars), so that the physics multiplies tensors only (a Python number in an eager
-        product costs a conversion, about twice the product itself); Python numbers under :func:`as_numbers`.
+    def _set_params(self, values: dict[str, float | Tensor], dtype: torch.dtype, device) -> None:
+        """Set the parameters from ``values`` (Python numbers or tensors, as given) and compute the derived
+        constants once, in both forms :meth:`coefficients` gives: tensors of ``dtype``, and (for
+        :func:`as_numbers`) Python numbers where a parameter was given as a number. The values as given are
+        kept, so that a copy in another dtype (:meth:`to`) starts from them, not from rounded tensors."""
+        self.values = {k: float(v) if isinstance(v, (int, float)) else v for k, v in values.items()}
+        self.params: dict[str, Tensor] = {
+            k: torch.as_tensor(v, dtype=dtype, device=device) for k, v in self.values.items()
+        }
+        numbers = {k: v if isinstance(v, float) else self.params[k] for k, v in self.values.items()}
+        self._coefficients = self.derive(**self.params)
+        self._numbers = self.derive(**numbers)
+
+    def coefficients(self) -> dict[str, Tensor | float]:
+        """Constants derived from the parameters, computed when the parameters are set: tensors of the system's
+        dtype (0-d where the parameters are scalars), so that the eager physics multiplies tensors only (a Python
+        number in an eager product costs a conversion, about twice the product itself); under
+        :func:`as_numbers`, Python numbers for the parameters given as numbers (literals of compiled code).
 
         Parameters must not be changed in place; :meth:`replace` gives a copy with new ones.
         """
-        cache = self.__dict__.get("_coefficients")
-        if cache is None or cache[0] is not self.params:
-            cache = [self.params, self.derive(**self.params), None]
-            self.__dict__["_coefficients"] = cache
-        if not _as_numbers:
-            return cache[1]
-        if cache[2] is None:
-            cache[2] = {k: float(v) if v.ndim == 0 else v for k, v in cache[1].items()}
-        return cache[2]
+        return self._numbers if _as_numbers else self._coefficients
 
     def derive(self, **params: Tensor) -> dict[str, Tensor]:
         """The derived constants of :meth:`coefficients` from the parameters."""
@@ -260,17 +269,20 @@ class ControlAffineSystem:
         if unknown:
             raise ValueError(f"unknown parameter(s) {sorted(unknown)}: accepted are {sorted(self.defaults)}")
         new = copy.copy(self)
-        new.params = dict(self.params)
-        for name, value in params.items():
-            new.params[name] = torch.as_tensor(value, dtype=self.dtype, device=self.device)
+        new._set_params({**self.values, **params}, self.dtype, self.device)
         return new
 
-    def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> ControlAffineSystem:
-        """A copy with every tensor moved to ``device`` / cast to ``dtype``."""
+    def to(self, *args: Any, **kwargs: Any) -> ControlAffineSystem:
+        """A copy on another device or in another dtype; the arguments are those of :meth:`torch.Tensor.to`
+        (``system.to(torch.float64)``, ``system.to("cpu", dtype=torch.float64)``, ``system.to(tensor)``).
+        Parameters given as numbers are converted from their values as given: a system moved to float64
+        equals one built in float64."""
+        probe = self.u_max.to(*args, **kwargs)
+        if not probe.dtype.is_floating_point:
+            raise ValueError(f"dtype={probe.dtype} is not accepted: a floating-point dtype is required")
         new = copy.copy(self)
-        new.params = {k: v.to(device=device, dtype=dtype) for k, v in self.params.items()}
-        new.u_min = self.u_min.to(device=device, dtype=dtype)
-        new.u_max = self.u_max.to(device=device, dtype=dtype)
+        new._set_params(self.values, probe.dtype, probe.device)
+        new._set_bounds(probe.dtype, probe.device)
         return new
 
     # -- dynamics ---------------------------------------------------------------------------------

@@ -35,9 +35,9 @@ class LinearSystem(ControlAffineSystem):
     def G(self, x: Tensor) -> Tensor:
         return self.Bu.expand(x.shape[:-1] + self.Bu.shape)
 
-    def to(self, device=None, dtype=None) -> LinearSystem:
-        new = super().to(device, dtype)
-        new.A, new.Bu = self.A.to(device=device, dtype=dtype), self.Bu.to(device=device, dtype=dtype)
+    def to(self, *args, **kwargs) -> LinearSystem:
+        new = super().to(*args, **kwargs)
+        new.A, new.Bu = self.A.to(new.u_max), self.Bu.to(new.u_max)
         return new
 
     def upright(self) -> Tensor:

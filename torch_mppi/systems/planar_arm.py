@@ -63,8 +63,8 @@ class KinematicArm(ControlAffineSystem):
             raise ValueError(f"home={home_t.tolist()} is not accepted: {n} joint angles ({names}) are")
         self.home = home_t.to(dtype=self.dtype, device=self.device)
 
-    def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> KinematicArm:
-        new = super().to(device=device, dtype=dtype)
+    def to(self, *args, **kwargs) -> KinematicArm:
+        new = super().to(*args, **kwargs)
         new.kinematics = Kinematics(self.urdf, self.end_link, dtype=new.dtype, device=new.device)
         new.q_min, new.q_max = self.q_min.to(new.u_max), self.q_max.to(new.u_max)
         new.home = self.home.to(new.u_max)
