@@ -6,7 +6,16 @@ import torch
 
 import torch_mppi.compiled as compiled
 from torch_mppi import MPPI, GaussianNoise
-from torch_mppi.costs import CappedQuadratic, ControlQuadratic, EnergyError, QuadraticState, TipDistance, swingup_cost
+from torch_mppi.costs import (
+    CappedQuadratic,
+    ControlQuadratic,
+    EnergyError,
+    FunctionCost,
+    QuadraticState,
+    TipDistance,
+    as_cost,
+    swingup_cost,
+)
 from torch_mppi.lqr import dare, discretize, linearize, upright_lqr_value
 from torch_mppi.systems import Acrobot, CartPole
 
@@ -74,7 +83,7 @@ def traced_only(fn, inputs):
     model that cannot be compiled fails), the graph then run as Python."""
     from torch.fx.experimental.proxy_tensor import make_fx
 
-    from torch_mppi.systems.base import as_numbers
+    from torch_mppi.fastmath import as_numbers
 
     with as_numbers():
         return make_fx(fn)(*inputs)
@@ -87,7 +96,7 @@ def command_without_fallback(model, cost, monkeypatch, **settings):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         u, _ = ctrl.command(model.hanging() + 0.1)
-    assert not [w for w in caught if "torch_mppi" in str(w.message)]
+    assert not [str(w.message) for w in caught if "torch_mppi" in str(w.message)]
     assert ctrl.compiled and ctrl.compile_seconds > 0
     assert u.shape == (model.nu,) and bool(torch.isfinite(u).all())
     return ctrl
@@ -108,3 +117,58 @@ def test_costs_compile_without_falling_back(system, name, monkeypatch):
     """Compiled by TorchInductor: the swing-up cost holds every state term but the plain quadratic."""
     model = system(dtype=F64)
     command_without_fallback(model, COSTS[name](model), monkeypatch)
+
+
+def quadratic_function(system):
+    goal, weights = system.upright(), torch.tensor([1.0, 0.1, 1.0, 0.1], dtype=system.dtype)
+
+    def q(x, u):  # the plain-function form of QuadraticState(wrap=False) + ControlQuadratic(nu, 0.5)
+        return ((x - goal) ** 2 * weights).sum(-1) + 0.25 * (u * u).sum(-1)
+
+    return q
+
+
+def test_a_plain_function_is_a_cost_equal_to_the_built_in_one():
+    ac = Acrobot(dtype=F64)
+    built_in = QuadraticState(ac, [1.0, 0.1, 1.0, 0.1], wrap=False) + ControlQuadratic(1, 0.5, dtype=F64)
+    x, u = torch.randn(6, 4, dtype=F64), torch.randn(6, 1, dtype=F64)
+    as_function = FunctionCost(quadratic_function(ac), terminal=lambda x: 10.0 * x[..., 0] ** 2)
+    torch.testing.assert_close(as_function.running(x, u), built_in.running(x, u))
+    torch.testing.assert_close(as_function.terminal(x), 10.0 * x[:, 0] ** 2)
+    assert float(FunctionCost(quadratic_function(ac)).terminal(x).abs().max()) == 0.0
+    noise = GaussianNoise(1, std=2.0, dtype=F64)
+    settings = dict(num_samples=64, horizon=5, dt=0.02, integrator="euler", seed=3)
+    bare = MPPI(ac, quadratic_function(ac), noise, **settings)  # a bare function: the running cost
+    same = MPPI(ac, built_in, noise, **settings)
+    x0 = ac.hanging() + 0.1
+    for _ in range(2):
+        torch.testing.assert_close(bare.command(x0)[0], same.command(x0)[0], rtol=1e-12, atol=1e-12)
+
+
+def test_a_function_returning_the_wrong_shape_is_refused_naming_it():
+    def per_component(x, u):
+        return x**2  # (..., nx), not (...)
+
+    cost = FunctionCost(per_component)
+    with pytest.raises(ValueError, match=r"running cost .*per_component\(x \(6, 4\), u \(6, 1\)\) returned shape "
+                                         r"\(6, 4\): shape \(6,\) is required"):
+        cost.running(torch.zeros(6, 4), torch.zeros(6, 1))
+    with pytest.raises(ValueError, match="cost=3 is not accepted"):
+        as_cost(3)
+
+
+@pytest.mark.parametrize("system", [CartPole, Acrobot])
+def test_a_plain_function_cost_traces_for_compiling(system, monkeypatch):
+    monkeypatch.setattr(compiled, "compile_graph", traced_only)
+    model = system(dtype=F64)
+    command_without_fallback(model, quadratic_function(model), monkeypatch)
+
+
+@pytest.mark.parametrize("system", [CartPole, Acrobot])
+def test_a_plain_function_cost_compiles_to_the_eager_numbers(system, monkeypatch):
+    model = system(dtype=F64)
+    ctrl = command_without_fallback(model, quadratic_function(model), monkeypatch, seed=5)
+    eager = MPPI(model, quadratic_function(model), GaussianNoise(model.nu, std=1.0, dtype=F64), num_samples=32,
+                 horizon=3, dt=0.02, integrator="euler", seed=5)
+    eager.command(model.hanging() + 0.1)
+    torch.testing.assert_close(ctrl.plan, eager.plan, rtol=1e-9, atol=1e-9)

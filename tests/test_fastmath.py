@@ -6,9 +6,8 @@ import sys
 
 import torch
 
-from torch_mppi.fastmath import log, register_lowering, sin_cos
+from torch_mppi.fastmath import as_numbers, fast_log, log, register_lowering, sin_and_cos, sin_cos
 from torch_mppi.inductor import compile_graph
-from torch_mppi.systems.base import Components, as_numbers, fast_log, sin_and_cos
 
 
 def angles(limit: float, n: int = 200_000) -> torch.Tensor:
@@ -47,12 +46,18 @@ def test_fused_operator_run_eagerly_is_torch_sin_and_cos():
     assert torch.equal(s, torch.sin(x)) and torch.equal(c, torch.cos(x))
 
 
-def test_components_use_the_polynomial_only_in_float32_cpu_code_traced_for_compiling():
+def test_torch_sin_and_cos_are_the_fused_pair_only_in_float32_cpu_code_traced_for_compiling():
     x32, x64 = angles(5.0, 100), angles(5.0, 100).double()
-    assert torch.equal(Components((x32,)).sin(0), torch.sin(x32))  # eagerly: torch.sin
+    assert torch.equal(torch.sin(x32), x32.sin())  # eagerly: torch.sin itself
     with as_numbers():
-        torch.testing.assert_close(Components((x32,)).sin(0), torch.sin(x32), rtol=0, atol=1.5e-7)
+        s, c = torch.sin(x32), x32.cos()
+        torch.testing.assert_close(s, x32.double().sin().float(), rtol=0, atol=1.5e-7)
+        torch.testing.assert_close(c, x32.double().cos().float(), rtol=0, atol=1.5e-7)
+        assert torch.sin(x32) is s  # one pair per tensor: the sine and cosine of x32 are computed once
         assert torch.equal(sin_and_cos(x64)[1], torch.cos(x64))  # float64: torch.cos
+    traced = compile_graph(lambda t: (torch.sin(t), torch.cos(t) * 2.0), [x32])
+    for got, want in zip(traced(x32), (x32.double().sin(), 2.0 * x32.double().cos())):
+        torch.testing.assert_close(got.double(), want, rtol=0, atol=3e-7)
 
 
 def test_dtype_rules_patch_is_undone_after_compiling():

@@ -4,8 +4,8 @@ import pytest
 import torch
 from lagrange import acrobot_lagrangian, cartpole_lagrangian, euler_lagrange_accel
 
-from torch_mppi.integrators import rk4
-from torch_mppi.systems import Acrobot, CartPole, Pendulum, TwoLinkArm
+from torch_mppi.integrators import rk4, semi_implicit_euler
+from torch_mppi.systems import Acrobot, CartPole, FunctionSystem, Pendulum, TwoLinkArm
 
 F64 = torch.float64
 
@@ -137,3 +137,65 @@ def test_to_takes_what_tensor_to_takes_and_starts_from_the_values_as_given(syste
     assert single.dtype == torch.float32  # a copy: the original is unchanged
     with pytest.raises(ValueError, match="dtype=torch.int64"):
         single.to(torch.int64)
+
+
+def cartpole_function(x, u, m1=1.3, m2=0.7, l=0.9, g=9.81):
+    """Eq. 3.2 as a user writes it, on (..., 4) tensors."""
+    xdot, th, thdot = x[..., 1], x[..., 2], x[..., 3]
+    s, c = torch.sin(th), torch.cos(th)
+    det = c * m2 * l * c - l * (m1 + m2)
+    b1, b2 = -g * s, u[..., 0] + m2 * l * thdot**2 * s
+    xddot = (m2 * l * c * b1 - l * b2) / det
+    thddot = (c * b2 - (m1 + m2) * b1) / det
+    return torch.stack((xdot, xddot, thdot, thddot), dim=-1)
+
+
+def test_a_plain_function_is_a_system_equal_to_the_built_in_one():
+    built_in = CartPole(m1=1.3, m2=0.7, l=0.9, dtype=F64)
+    system = FunctionSystem(cartpole_function, nx=4, nu=1, u_max=50.0, angles=(False, False, True, False),
+                            position_index=(0, 2), velocity_index=(1, 3), upright=(0.0, 0.0, math.pi, 0.0), dtype=F64)
+    x, u = random_states(30), 20 * torch.randn(30, 1, dtype=F64)
+    torch.testing.assert_close(system.dynamics(x, u), built_in.dynamics(x, u), rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(system.G(x), built_in.G(x), rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(system.B(x), system.G(x))
+    torch.testing.assert_close(semi_implicit_euler(system, x, u, 0.01), semi_implicit_euler(built_in, x, u, 0.01))
+    assert torch.equal(system.u_max, built_in.u_max) and torch.equal(system.upright(), built_in.upright())
+    assert system.to(torch.float32).dynamics(x.float(), u.float()).dtype == torch.float32
+    with_B = FunctionSystem(cartpole_function, nx=4, nu=1, B=lambda x: x.new_ones(*x.shape, 2), dtype=F64)
+    assert with_B.B(x).shape == (30, 4, 2)
+
+
+def test_a_function_system_returning_the_wrong_shape_is_refused_naming_it():
+    def velocities_only(x, u):
+        return x[..., 1::2]
+
+    system = FunctionSystem(velocities_only, nx=4, nu=1)
+    with pytest.raises(ValueError, match=r"dynamics .*velocities_only\(x \(3, 4\), u \(3, 1\)\) returned shape "
+                                         r"\(3, 2\): shape \(3, 4\) is required"):
+        system.dynamics(torch.zeros(3, 4), torch.zeros(3, 1))
+    with pytest.raises(ValueError, match="nx=0 is not accepted"):
+        FunctionSystem(velocities_only, nx=0, nu=1)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_a_function_system_compiles_to_the_eager_numbers(integrator, monkeypatch):
+    import warnings
+
+    import torch_mppi.compiled as compiled
+    from torch_mppi import MPPI, GaussianNoise
+    from torch_mppi.costs import QuadraticState
+
+    monkeypatch.setattr(compiled, "_warned", False)
+    plans = []
+    for compile in (False, True):
+        system = FunctionSystem(cartpole_function, nx=4, nu=1, u_max=50.0, angles=(False, False, True, False),
+                                upright=(0.0, 0.0, math.pi, 0.0), dtype=F64)
+        ctrl = MPPI(system, QuadraticState(system, [1.0, 0.1, 1.0, 0.1]), GaussianNoise(1, std=5.0, dtype=F64),
+                    num_samples=32, horizon=3, dt=0.02, integrator=integrator, seed=1, compile=compile)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            ctrl.command(system.hanging() + 0.1)
+        assert not [str(w.message) for w in caught if "torch_mppi" in str(w.message)]
+        assert ctrl.compiled == compile
+        plans.append(ctrl.plan)
+    torch.testing.assert_close(plans[1], plans[0], rtol=1e-9, atol=1e-9)

@@ -37,10 +37,10 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from torch_mppi.components import Components
 from torch_mppi.inductor import compile_graph
 from torch_mppi.integrators import EVALUATIONS
 from torch_mppi.rollout import stack_states
-from torch_mppi.systems.base import Components
 
 CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
 _warned = False

@@ -2,12 +2,11 @@
 
 A cost has a running part ``running(x, u)`` (``x (..., nx)``, ``u (..., nu)`` -> ``(...)``), integrated by the
 rollout over the horizon, and a terminal part ``terminal(x)`` (``(..., nx)`` -> ``(...)``). Each state term
-takes a ``stage``: ``"running"``, ``"terminal"`` or ``"both"``.
+takes a ``stage``: ``"running"``, ``"terminal"`` or ``"both"``. Costs are written on tensors; in a compiled
+command they run on the rollout's components (:mod:`torch_mppi.components`), as fast as if written on them.
 
-Every cost is written once, on components (``running_of(x, u)`` and ``terminal_of(x)`` with ``x`` a
-:class:`~torch_mppi.systems.base.Components` and ``u`` a tuple of tensors of the batch shape, returning a
-tensor, or the float ``0.0`` for a part that is zero); ``running`` and ``terminal`` wrap them. A subclass may
-instead override ``running`` / ``terminal`` on tensors, and the component form falls back to them.
+A cost may also be a plain function: :class:`FunctionCost` ``(running=q, terminal=phi)``, and a controller
+given a bare function ``q(x, u)`` as its cost wraps it (:func:`as_cost`).
 """
 
 from __future__ import annotations
@@ -18,66 +17,47 @@ import torch
 from torch import Tensor
 
 from torch_mppi._checks import one_of
+from torch_mppi.components import Components, component_mode, state_view
 from torch_mppi.lqr import upright_lqr_value
-from torch_mppi.systems.base import Components, ControlAffineSystem, broadcast_shapes, constant, pair_forms
+from torch_mppi.systems.base import ControlAffineSystem
+from torch_mppi.systems.function import check_shape, function_name
 
 STAGES = ("running", "terminal", "both")
-Value = Tensor | float  # a cost value on components: a tensor, or 0.0 for "nothing"
 
 
-def _batch(value: Value, shape: torch.Size, like: Tensor) -> Tensor:
-    if isinstance(value, Tensor):
-        return value.expand(broadcast_shapes(value.shape, shape))
-    return torch.full(shape, float(value), dtype=like.dtype, device=like.device)
-
-
-def _add(a: Value, b: Value) -> Value:
-    if isinstance(a, float) and a == 0.0:
-        return b
-    if isinstance(b, float) and b == 0.0:
-        return a
-    return a + b
+def _zeros(x: Tensor, u: Tensor | None = None) -> Tensor:
+    shape = x.shape[:-1] if u is None else torch.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+    return torch.zeros(shape, dtype=x.dtype, device=x.device)
 
 
 class Cost:
-    """Base class: zero running and terminal cost. Add costs with ``+``, scale them with ``w * cost``."""
+    """Base class: zero running and terminal cost. Add costs with ``+``, scale them with ``w * cost``.
 
-    def __init_subclass__(cls, **kwargs) -> None:
-        super().__init_subclass__(**kwargs)
-        pair_forms(cls, Cost, [("running", "running_of"), ("terminal", "terminal_of")])
+    A subclass implements :meth:`running` and / or :meth:`terminal`.
+    """
 
     def running(self, x: Tensor, u: Tensor) -> Tensor:
         """Running cost ``q(x, u)``: ``(..., nx), (..., nu)`` -> ``(...)``."""
-        value = self.running_of(Components.of(x), u.unbind(-1))
-        return _batch(value, broadcast_shapes(x.shape[:-1], u.shape[:-1]), x)
+        return _zeros(x, u)
 
     def terminal(self, x: Tensor) -> Tensor:
         """Terminal cost ``phi(x)``: ``(..., nx)`` -> ``(...)``."""
-        return _batch(self.terminal_of(Components.of(x)), x.shape[:-1], x)
+        return _zeros(x)
 
-    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
-        """:meth:`running` on components."""
-        return 0.0
+    def has(self, part: str) -> bool:
+        """Whether the cost has a ``"running"`` or ``"terminal"`` part (a sum leaves out the parts it lacks)."""
+        return getattr(type(self), part) is not getattr(Cost, part)
 
-    def terminal_of(self, x: Components) -> Value:
-        """:meth:`terminal` on components."""
-        return 0.0
-
-    def _running_derived(self, running_of: Callable, x: Tensor, u: Tensor) -> Tensor:
-        value = running_of(Components.of(x), u.unbind(-1))
-        return _batch(value, broadcast_shapes(x.shape[:-1], u.shape[:-1]), x)
-
-    def _terminal_derived(self, terminal_of: Callable, x: Tensor) -> Tensor:
-        return _batch(terminal_of(Components.of(x)), x.shape[:-1], x)
-
-    def _running_of_derived(self, running: Callable, x: Components, u: Sequence[Tensor]) -> Value:
-        return running(x.stack(), torch.stack(tuple(u), dim=-1))
-
-    def _terminal_of_derived(self, terminal: Callable, x: Components) -> Value:
-        return terminal(x.stack())
+    def terminal_of(self, x: Components) -> Tensor:
+        """:meth:`terminal` of the rollouts' last state, held as components (the controller's finish)."""
+        with component_mode():
+            return self.terminal(state_view(x))
 
     def __add__(self, other: Cost) -> Cost:
-        return CostSum([self, other])
+        return CostSum([self, as_cost(other)])
+
+    def __radd__(self, other: Cost) -> Cost:
+        return CostSum([as_cost(other), self])
 
     def __mul__(self, weight: float) -> Cost:
         return Scaled(self, float(weight))
@@ -93,17 +73,23 @@ class CostSum(Cost):
         for term in terms:
             self.terms.extend(term.terms if isinstance(term, CostSum) else [term])
 
-    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
-        total: Value = 0.0
-        for term in self.terms:
-            total = _add(total, term.running_of(x, u))
+    def _sum(self, part: str, *args: Tensor) -> Tensor:
+        values = [getattr(term, part)(*args) for term in self.terms if term.has(part)]
+        if not values:
+            return _zeros(*args)
+        total = values[0]
+        for value in values[1:]:
+            total = total + value
         return total
 
-    def terminal_of(self, x: Components) -> Value:
-        total: Value = 0.0
-        for term in self.terms:
-            total = _add(total, term.terminal_of(x))
-        return total
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        return self._sum("running", x, u)
+
+    def terminal(self, x: Tensor) -> Tensor:
+        return self._sum("terminal", x)
+
+    def has(self, part: str) -> bool:
+        return any(term.has(part) for term in self.terms)
 
     def __repr__(self) -> str:
         return " + ".join(repr(t) for t in self.terms)
@@ -115,53 +101,95 @@ class Scaled(Cost):
     def __init__(self, cost: Cost, weight: float) -> None:
         self.cost, self.weight = cost, weight
 
-    def _scale(self, value: Value) -> Value:
-        if self.weight == 1.0 or (isinstance(value, float) and value == 0.0):
-            return value
-        return value * constant(self.weight, value) if isinstance(value, Tensor) else self.weight * value
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        value = self.cost.running(x, u)
+        return value if self.weight == 1.0 else self.weight * value
 
-    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
-        return self._scale(self.cost.running_of(x, u))
+    def terminal(self, x: Tensor) -> Tensor:
+        value = self.cost.terminal(x)
+        return value if self.weight == 1.0 else self.weight * value
 
-    def terminal_of(self, x: Components) -> Value:
-        return self._scale(self.cost.terminal_of(x))
+    def has(self, part: str) -> bool:
+        return self.cost.has(part)
 
     def __repr__(self) -> str:
         return f"{self.weight:g} * {self.cost!r}"
 
 
+class FunctionCost(Cost):
+    """A cost from plain functions on tensors: ``running(x, u) -> (...)`` and, optionally, ``terminal(x) -> (...)``.
+
+    The first call of each checks the shape it returns (the batch shape), with an error naming the function.
+    """
+
+    def __init__(self, running: Callable[[Tensor, Tensor], Tensor] | None = None,
+                 terminal: Callable[[Tensor], Tensor] | None = None) -> None:
+        for name, fn in (("running", running), ("terminal", terminal)):
+            if fn is not None and not callable(fn):
+                raise ValueError(f"{name}={fn!r} is not accepted: a function (or None) is required")
+        if running is None and terminal is None:
+            raise ValueError("running=None and terminal=None: at least one function is required")
+        self.running_fn, self.terminal_fn = running, terminal
+        self._checked: set[str] = set()
+
+    def has(self, part: str) -> bool:
+        return (self.running_fn if part == "running" else self.terminal_fn) is not None
+
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        if self.running_fn is None:
+            return _zeros(x, u)
+        value = self.running_fn(x, u)
+        if "running" not in self._checked:
+            batch = torch.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+            check_shape(self.running_fn, "the running cost", value, batch, f"(x {tuple(x.shape)}, u {tuple(u.shape)})")
+            self._checked.add("running")
+        return value
+
+    def terminal(self, x: Tensor) -> Tensor:
+        if self.terminal_fn is None:
+            return _zeros(x)
+        value = self.terminal_fn(x)
+        if "terminal" not in self._checked:
+            check_shape(self.terminal_fn, "the terminal cost", value, x.shape[:-1], f"(x {tuple(x.shape)})")
+            self._checked.add("terminal")
+        return value
+
+    def __repr__(self) -> str:
+        names = [f"{k}={function_name(f)}" for k, f in (("running", self.running_fn), ("terminal", self.terminal_fn))
+                 if f is not None]
+        return f"FunctionCost({', '.join(names)})"
+
+
+def as_cost(cost: Cost | Callable[[Tensor, Tensor], Tensor]) -> Cost:
+    """``cost`` itself, or a plain function ``q(x, u)`` as the running cost of a :class:`FunctionCost`."""
+    if isinstance(cost, Cost):
+        return cost
+    if callable(cost):
+        return FunctionCost(running=cost)
+    raise ValueError(f"cost={cost!r} is not accepted: a Cost or a function q(x, u) -> (...) is required")
+
+
 class StateCost(Cost):
     """A cost ``c(x)`` of the state alone, counted in the running part, the terminal part or both.
 
-    Subclasses implement ``value_of(x)`` on components (or ``value(x)`` on tensors).
+    Subclasses implement :meth:`value`.
     """
 
     def __init__(self, stage: str = "running") -> None:
         self.stage = one_of("stage", stage, STAGES)
 
-    def __init_subclass__(cls, **kwargs) -> None:
-        super().__init_subclass__(**kwargs)
-        pair_forms(cls, StateCost, [("value", "value_of")])
-
     def value(self, x: Tensor) -> Tensor:
         """``c(x)``: ``(..., nx)`` -> ``(...)``."""
-        raise NotImplementedError(f"{type(self).__name__} implements neither value nor value_of")
+        raise NotImplementedError(f"{type(self).__name__} does not implement value")
 
-    def value_of(self, x: Components) -> Value:
-        """:meth:`value` on components."""
-        raise NotImplementedError(f"{type(self).__name__} implements neither value nor value_of")
+    def has(self, part: str) -> bool:
+        return self.stage in (part, "both")
 
-    def _value_derived(self, value_of: Callable, x: Tensor) -> Tensor:
-        return _batch(value_of(Components.of(x)), x.shape[:-1], x)
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        return self.value(x) if self.has("running") else _zeros(x, u)
 
-    def _value_of_derived(self, value: Callable, x: Components) -> Value:
-        return value(x.stack())
-
-    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
-        return 0.0 if self.stage == "terminal" else self.value_of(x)
-
-    def terminal_of(self, x: Components) -> Value:
-        return 0.0 if self.stage == "running" else self.value_of(x)
+    def terminal(self, x: Tensor) -> Tensor:
+        return self.value(x) if self.has("terminal") else _zeros(x)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(stage={self.stage!r})"
@@ -174,40 +202,6 @@ def _as_weight_matrix(weights: Tensor | Sequence[float], n: int, dtype: torch.dt
     if w.shape != (n, n):
         raise ValueError(f"weights have shape {tuple(w.shape)}: ({n},) or ({n}, {n}) is accepted")
     return w
-
-
-def quadratic_terms(W: Tensor) -> list[tuple[int, int, float]]:
-    """The non-zero terms ``(i, j, w)`` (``i <= j``) of ``v^T W v`` for a constant matrix ``W (n, n)``."""
-    w, terms = W.tolist(), []
-    for i in range(len(w)):
-        for j in range(i, len(w)):
-            weight = w[i][i] if i == j else w[i][j] + w[j][i]
-            if weight != 0.0:
-                terms.append((i, j, weight))
-    return terms
-
-
-def quadratic_form(terms: Sequence[tuple[int, int, float]], v: Sequence[Tensor]) -> Value:
-    """``v^T W v`` on components, from :func:`quadratic_terms` of ``W``."""
-    total: Value = 0.0
-    for i, j, w in terms:
-        product = v[i] * v[j]
-        total = _add(total, product * constant(w, product))
-    return total
-
-
-def _per_component(value: Tensor) -> list[float | Tensor | None]:
-    """A constant vector ``(n,)`` as floats (``None`` for zeros), or a batched one unbound."""
-    if value.ndim == 1:
-        return [None if v == 0.0 else v for v in value.tolist()]
-    return list(value.unbind(-1))
-
-
-def _minus(x: Tensor, c: float | Tensor | None) -> Tensor:
-    """``x - c`` for a constant ``c`` from :func:`_per_component`."""
-    if c is None:
-        return x
-    return x - (constant(c, x) if isinstance(c, float) else c)
 
 
 class QuadraticState(StateCost):
@@ -229,14 +223,14 @@ class QuadraticState(StateCost):
         self.system, self.wrap = system, wrap
         self.Q = _as_weight_matrix(weights, system.nx, system.dtype, system.device)
         self.goal = system.upright() if goal is None else torch.as_tensor(goal, dtype=system.dtype)
-        self._goal, self._terms = _per_component(self.goal), quadratic_terms(self.Q)
+        self.diagonal = torch.diagonal(self.Q).clone() if bool((self.Q == torch.diag(torch.diagonal(
+            self.Q))).all()) else None
 
-    def value_of(self, x: Components) -> Value:
-        if self.wrap:
-            e = self.system.state_error_of(x, self._goal)
-        else:
-            e = tuple(_minus(xi, g) for xi, g in zip(x, self._goal))
-        return quadratic_form(self._terms, e)
+    def value(self, x: Tensor) -> Tensor:
+        e = self.system.state_error(x, self.goal) if self.wrap else x - self.goal
+        if self.diagonal is not None:
+            return (e * e * self.diagonal).sum(-1)
+        return (e @ self.Q * e).sum(-1)
 
 
 class CappedQuadratic(QuadraticState):
@@ -249,9 +243,8 @@ class CappedQuadratic(QuadraticState):
         super().__init__(system, weights, goal, stage)
         self.cap = float(cap)
 
-    def value_of(self, x: Components) -> Value:
-        value = super().value_of(x)
-        return torch.clamp(value, max=self.cap) if isinstance(value, Tensor) else min(value, self.cap)
+    def value(self, x: Tensor) -> Tensor:
+        return torch.clamp(super().value(x), max=self.cap)
 
 
 class ControlQuadratic(Cost):
@@ -261,10 +254,14 @@ class ControlQuadratic(Cost):
         dtype = dtype or torch.get_default_dtype()
         w = torch.as_tensor(weights, dtype=dtype, device=device)
         self.R = _as_weight_matrix(w.expand(nu) if w.ndim == 0 else w, nu, dtype, device)
-        self._terms = quadratic_terms(0.5 * self.R)
+        diagonal = bool((self.R == torch.diag(torch.diagonal(self.R))).all())
+        self.half_diagonal = 0.5 * torch.diagonal(self.R) if diagonal else None
+        self.half_R = 0.5 * self.R
 
-    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
-        return quadratic_form(self._terms, u)
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        if self.half_diagonal is not None:
+            return (u * u * self.half_diagonal).sum(-1)
+        return (u @ self.half_R * u).sum(-1)
 
 
 class EnergyError(StateCost):
@@ -276,9 +273,8 @@ class EnergyError(StateCost):
         self.target = float(system.energy(system.upright()))
         self.scale = abs(self.target) if self.target != 0 else 1.0
 
-    def value_of(self, x: Components) -> Value:
-        error = _minus(self.system.energy_of(x), self.target)
-        return (error * error) * constant(1.0 / self.scale**2, error)
+    def value(self, x: Tensor) -> Tensor:
+        return ((self.system.energy(x) - self.target) / self.scale) ** 2
 
 
 class TipDistance(StateCost):
@@ -288,11 +284,10 @@ class TipDistance(StateCost):
         super().__init__(stage)
         self.system = system
         self.target = system.tip(system.upright()) if target is None else torch.as_tensor(target, dtype=system.dtype)
-        self._target = _per_component(self.target)
 
-    def value_of(self, x: Components) -> Value:
-        d = [_minus(p, t) for p, t in zip(self.system.tip_of(x), self._target)]
-        return d[0] * d[0] + d[1] * d[1]
+    def value(self, x: Tensor) -> Tensor:
+        d = self.system.tip(x) - self.target
+        return (d * d).sum(-1)
 
 
 class ReachCost(StateCost):
@@ -342,7 +337,7 @@ def swingup_cost(
     cap: float = 100.0,
     state: Sequence[float] | None = None,
 ) -> Cost:
-    """The swing-up cost that makes the closed loop succeed (see ``shared/findings-acrobot-swingup.md``)::
+    """The swing-up cost that makes the closed loop succeed (cart-pole and acrobot)::
 
         q(x, u) = energy * dE(x)^2 + tip * |tip(x) - top|^2 + control * |u|^2 [+ e^T diag(state) e]
         phi(x)  = energy * dE(x)^2 + min(e^T P e, cap)
@@ -366,7 +361,6 @@ def swingup_cost(
     if state is not None:
         cost = cost + QuadraticState(system, state)
     return cost
-
 
 
 def reach_cost(arm, target: Sequence[float] | Tensor, terminal: float = 10.0, control: float = 1e-2,

@@ -12,17 +12,25 @@ fused into the loop of their consumers. Written as tensor operations instead, th
 shared intermediate (the reduced angle, its square) into each of its uses, over and over: a rollout chunk
 took three times as long to compile. Without the lowering (another torch, or its internals moved) the
 operators run as ``torch.sin``, ``torch.cos`` and ``torch.log``: slower, the same values to 1e-7.
+
+Which code uses them is decided here, not by the code itself: while a graph is traced for compiling
+(:func:`as_numbers`), every ``torch.sin`` and ``torch.cos`` of a float32 CPU tensor is taken from the fused pair
+of that tensor (computed once per tensor, so a cost and the dynamics at the same state share it), and
+:func:`fast_log` and :func:`sin_and_cos` (the noise's Box-Muller transform) are the fused operators. Physics and
+costs call ``torch.sin`` and ``torch.cos`` and know nothing of this.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import torch
 from torch import Tensor
+from torch.overrides import TorchFunctionMode
 
 # pi/2 in two float32 parts (Cody and Waite): n * _PIO2_A is exact for |n| < 2^15, and the rounding of
 # _PIO2_B (3e-11) adds n * 3e-11 to the reduced angle
@@ -177,3 +185,73 @@ def register_lowering() -> bool:
         return True
     except Exception:  # pragma: no cover - another torch: the operators run as torch.sin, torch.cos, torch.log
         return False
+
+
+_traced = False  # within as_numbers(): a graph is being traced for compiling
+
+
+def traced_for_compiling() -> bool:
+    """Whether the code running now is being traced for compiling (within :func:`as_numbers`)."""
+    return _traced
+
+
+def _fast_math(x: Tensor) -> bool:
+    """Whether the sine, cosine and logarithm of ``x`` are the fused operators: in float32 CPU code traced for
+    compiling (there a sine and cosine together cost about half of the compiler's two calls, a logarithm about
+    two thirds of its call)."""
+    return _traced and x.dtype == torch.float32 and x.device.type == "cpu"
+
+
+def fast_log(x: Tensor) -> Tensor:
+    """``log x`` (positive ``x``): the fused polynomial where :func:`_fast_math` says so, else ``torch.log``."""
+    return log(x, fused=True) if _fast_math(x) else torch.log(x)
+
+
+def sin_and_cos(x: Tensor) -> tuple[Tensor, Tensor]:
+    """``(sin x, cos x)``: the fused polynomial where :func:`_fast_math` says so, else ``torch.sin`` and
+    ``torch.cos``."""
+    if _fast_math(x):
+        return sin_cos(x, fused=True)
+    return torch.sin(x), torch.cos(x)
+
+
+_SINES = {torch.sin: 0, Tensor.sin: 0, torch.cos: 1, Tensor.cos: 1}
+
+
+class _FusedSineCosine(TorchFunctionMode):
+    """``torch.sin`` / ``torch.cos`` of a float32 CPU tensor as one half of its fused pair, computed once per
+    tensor (the tensors are kept alive while the mode lives, so that an ``id`` is never reused)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.pairs: dict[int, tuple[Tensor, tuple[Tensor, Tensor]]] = {}
+
+    def __torch_function__(self, func, types, args=(), kwargs=None):
+        kwargs = kwargs or {}
+        which = _SINES.get(func)
+        if which is not None and len(args) == 1 and not kwargs:
+            x = args[0]
+            if type(x) is Tensor and x.dtype == torch.float32 and x.device.type == "cpu":
+                found = self.pairs.get(id(x))
+                if found is None:
+                    found = self.pairs[id(x)] = (x, sin_cos(x, fused=True))
+                return found[1][which]
+        return func(*args, **kwargs)
+
+
+@contextlib.contextmanager
+def as_numbers() -> Iterator[None]:
+    """Within: code is traced for compiling (:func:`traced_for_compiling`): sines and cosines of float32 CPU
+    tensors are the fused pair, and code written on ``(..., n)`` tensors runs on the rollout's components
+    (:mod:`torch_mppi.components`). Python numbers (the systems' scalar parameters, the costs' weights) are
+    literals of the traced graph in any case."""
+    global _traced
+    before, _traced = _traced, True
+    try:
+        if OPERATORS:
+            with _FusedSineCosine():
+                yield
+        else:
+            yield
+    finally:
+        _traced = before

@@ -19,8 +19,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from torch_mppi.fastmath import register_lowering
-from torch_mppi.systems.base import as_numbers
+from torch_mppi.fastmath import as_numbers, register_lowering
 
 INDUCTOR_OPTIONS = {
     "compile_threads": int(os.environ.get("TORCH_MPPI_COMPILE_THREADS", "1")),  # no worker pool to start
@@ -104,7 +103,7 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
                   ) -> Callable:
     """``fn`` (tensors in, a tuple of tensors out) traced at ``example_inputs`` and compiled by TorchInductor.
 
-    ``numbers``: trace under :func:`~torch_mppi.systems.base.as_numbers` (scalar coefficients become literals).
+    ``numbers``: trace under :func:`~torch_mppi.fastmath.as_numbers` (scalar coefficients become literals).
     The example inputs are handed to the compiler as fake tensors with a shape environment, which lets
     TorchInductor's on-disk caches (FX graph, AOTAutograd) serve a later process.
     """

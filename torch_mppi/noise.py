@@ -16,8 +16,8 @@ import torch
 from torch import Tensor
 
 from torch_mppi._checks import one_of, positive_definite
+from torch_mppi.fastmath import fast_log, sin_and_cos
 from torch_mppi.inductor import untraced
-from torch_mppi.systems.base import fast_log, sin_and_cos
 
 _M1, _M2 = 0x7FEB352D, 0x846CA68B - (1 << 32)  # the multipliers of the "lowbias32" hash, as int32
 

@@ -3,7 +3,8 @@
 The loop over the horizon is the only Python loop; every sample (and every episode in front of the samples)
 advances together. :func:`rollout_of` is the loop itself, on components whose inner (contiguous) dimension
 is the sample, as the controller's command (eager or compiled in chunks) runs it; :func:`rollout` is the same
-on the tensor layout ``(..., K, T, nu)``.
+on the tensor layout ``(..., K, T, nu)``. The model, the integrator and the cost see ``(..., K, nx)`` tensors
+either way (:func:`~torch_mppi.components.state_view`).
 """
 
 from __future__ import annotations
@@ -13,9 +14,10 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from torch_mppi.costs import Cost, Value
-from torch_mppi.integrators import INTEGRATORS, STEPS, Integrator, Step, get_step
-from torch_mppi.systems.base import Components, ControlAffineSystem
+from torch_mppi.components import Components, component_mode, components_of, layout_view, state_view
+from torch_mppi.costs import Cost
+from torch_mppi.integrators import INTEGRATORS, Integrator, get_integrator
+from torch_mppi.systems.base import ControlAffineSystem
 
 
 @dataclass
@@ -30,7 +32,7 @@ class Rollout:
     states: Tensor | None = None
 
 
-def accumulate(total: Tensor, value: Value, weight: float) -> Tensor:
+def accumulate(total: Tensor, value: Tensor | float, weight: float) -> Tensor:
     """``total + weight * value`` (``value`` may be the float 0.0)."""
     if isinstance(value, Tensor):
         return torch.add(total, value, alpha=weight)
@@ -39,7 +41,7 @@ def accumulate(total: Tensor, value: Value, weight: float) -> Tensor:
 
 def rollout_of(
     system: ControlAffineSystem,
-    step: Step,
+    step: Integrator,
     x: Components,
     controls: Tensor,
     cost: Cost,
@@ -54,15 +56,17 @@ def rollout_of(
     control leads to, ``q(x_{t+1}, u_t) dt``. ``state_noise (T, nx, *batch)``, if given, is added after each
     step. Every state reached is appended to ``states`` when it is a list. Returns the last state and total.
     """
-    for t in range(controls.shape[0]):
-        u = controls[t].unbind(0)
-        x = step(system, x, u, dt)
-        if state_noise is not None:
-            x = Components(xi + wi for xi, wi in zip(x, state_noise[t].unbind(0)))
-        total = accumulate(total, cost.running_of(x, u), dt)
-        if states is not None:
-            states.append(x)
-    return x, total
+    with component_mode():
+        state = state_view(x)
+        for t in range(controls.shape[0]):
+            u = layout_view(controls[t])
+            state = step(system, state, u, dt)
+            if state_noise is not None:
+                state = state + layout_view(state_noise[t])
+            total = accumulate(total, cost.running(state, u), dt)
+            if states is not None:
+                states.append(components_of(state))
+        return components_of(state), total
 
 
 def stack_states(states: list[Components]) -> Tensor:
@@ -75,20 +79,9 @@ def finite_or_inf(total: Tensor) -> Tensor:
     return torch.where(torch.isfinite(total), total, torch.full_like(total, float("inf")))
 
 
-def as_step(step: Integrator | Step | str) -> Step:
-    """The component form of an integrator given by name, as a known integrator, or as any tensor integrator."""
-    if isinstance(step, str):
-        return get_step(step)
-    for name, known in INTEGRATORS.items():
-        if step is known:
-            return get_step(name)
-    if step in STEPS.values():
-        return step  # type: ignore[return-value]
-
-    def on_components(system: ControlAffineSystem, x: Components, u, dt: float) -> Components:
-        return Components.of(step(system, x.stack(), torch.stack(tuple(u), dim=-1), dt))
-
-    return on_components
+def as_step(step: Integrator | str) -> Integrator:
+    """An integrator given by name, or itself."""
+    return get_integrator(step) if isinstance(step, str) else step
 
 
 def rollout(
@@ -119,3 +112,6 @@ def rollout(
     total = accumulate(total, cost.terminal_of(x), 1.0)
     kept = None if states is None else stack_states(states)
     return Rollout(cost=finite_or_inf(total), states=kept)
+
+
+__all__ = ["INTEGRATORS", "Rollout", "accumulate", "as_step", "finite_or_inf", "rollout", "rollout_of", "stack_states"]

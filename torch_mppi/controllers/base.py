@@ -20,13 +20,14 @@ from torch import Tensor
 
 from torch_mppi import _checks
 from torch_mppi.compiled import CommandEngine, k_inside
+from torch_mppi.components import Components
 from torch_mppi.controllers.gain import path_integral_gain
-from torch_mppi.costs import Cost
+from torch_mppi.costs import Cost, as_cost
 from torch_mppi.inductor import untraced
 from torch_mppi.integrators import get_integrator, get_step
 from torch_mppi.noise import GaussianNoise
 from torch_mppi.rollout import accumulate, finite_or_inf, rollout, rollout_of
-from torch_mppi.systems.base import Components, ControlAffineSystem
+from torch_mppi.systems.base import ControlAffineSystem
 
 
 @dataclass
@@ -157,7 +158,7 @@ class SamplingController:
             raise ValueError(f"noise has nu={noise.nu}: {what}, {nw}, is required")
         if noise_channel == "system" and substeps != 1:
             raise ValueError(f"substeps={substeps} is not accepted with noise_channel='system': it must be 1")
-        self.model, self.cost = model, cost
+        self.model, self.cost = model, as_cost(cost)
         self.noise = noise.to(device=model.device, dtype=model.dtype)
 
         def as_t(v, default):

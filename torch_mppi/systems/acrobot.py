@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import torch
 from torch import Tensor
 
-from torch_mppi.systems.base import Components, TwoDofMechanism
+from torch_mppi.systems.base import TwoDofMechanism
 
 
 class Acrobot(TwoDofMechanism):
@@ -24,6 +23,8 @@ class Acrobot(TwoDofMechanism):
         C = [[-2 m2 l1 lc2 s2 q2dot, -m2 l1 lc2 s2 q2dot],
              [   m2 l1 lc2 s2 q1dot,  0                 ]]
         tau_g = [-m1 g lc1 s1 - m2 g (l1 s1 + lc2 s12),  -m2 g lc2 s12]
+
+    with ``s1 = sin q1``, ``c2 = cos q2``, ``s12 = sin(q1 + q2)`` and so on.
     """
 
     state_names = ("q1", "q1dot", "q2", "q2dot")
@@ -40,78 +41,47 @@ class Acrobot(TwoDofMechanism):
         self.control_names = ("tau_elbow",) if actuated == "elbow" else ("tau_shoulder", "tau_elbow")
         super().__init__(**kwargs)
 
-    def derive(self, m1, m2, l1, l2, lc1, lc2, I1, I2, g):
-        b = m2 * l1 * lc2  # the coupling m2 l1 lc2 of M and C
-        return {
-            "l1": l1,
-            "l2": l2,
-            "-l1": -l1,
-            "I2": I2,
-            "M11_0": I1 + I2 + m2 * l1**2,  # M11 = M11_0 + 2 b cos q2
-            "b": b,
-            "2b": 2 * b,
-            "g1": (m1 * lc1 + m2 * l1) * g,  # tau_g1 = -g1 sin q1 - g12 sin(q1 + q2)
-            "-g1": -(m1 * lc1 + m2 * l1) * g,
-            "g12": m2 * lc2 * g,  # tau_g2 = -g12 sin(q1 + q2)
-        }
-
-    @staticmethod
-    def _sin12(x: Components) -> Tensor:
-        return x.sin_cos_sum(0, 2)[0]
-
-    @staticmethod
-    def _cos12(x: Components) -> Tensor:
-        return x.sin_cos_sum(0, 2)[1]
-
-    def mass_matrix_of(self, x: Components) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """Entries ``(M11, M12, M21, M22)`` of ``M(q)``, computed once per state."""
-
-        def compute():
-            c, c2 = self.coefficients(), x.cos(2)
-            m12 = c["I2"] + c["b"] * c2  # I2 + m2 l1 lc2 c2
-            m11 = c["M11_0"] + c["2b"] * c2  # I1 + I2 + m2 l1^2 + 2 m2 l1 lc2 c2
-            return m11, m12, m12, c["I2"]
-
-        return x.cached(("mass_matrix", self), compute)
-
-    def mass_matrix(self, x: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """Entries ``(M11, M12, M21, M22)`` of ``M(q)`` for ``x (..., nx)``."""
-        return tuple(m.expand(x.shape[:-1]) for m in self.mass_matrix_of(Components.of(x)))
-
-    def lhs(self, x: Components) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        return self.mass_matrix_of(x)
-
-    def rhs(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
-        c = self.coefficients()
-        q1dot, q2dot = x[1], x[3]
-        h = c["b"] * x.sin(2)  # m2 l1 lc2 s2
-        minus_coriolis1 = h * q2dot * torch.add(q2dot, q1dot, alpha=2)  # -(C qdot)_1 = h q2dot (2 q1dot + q2dot)
-        coriolis2 = h * q1dot * q1dot  # (C qdot)_2
-        gravity12 = c["g12"] * self._sin12(x)  # m2 g lc2 s12
-        # b1 = tau_g1 - (C qdot)_1 + tau1, tau_g1 = -m1 g lc1 s1 - m2 g (l1 s1 + lc2 s12)
-        b1 = minus_coriolis1 - gravity12 - c["g1"] * x.sin(0)
-        if self.actuated == "both":
-            b1 = b1 + u[0]
-        return b1, u[-1] - gravity12 - coriolis2  # b2 = tau_g2 - (C qdot)_2 + tau2
+    def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
+        m1, m2, l1, lc1, lc2, I1, I2, g = self.m1, self.m2, self.l1, self.lc1, self.lc2, self.I1, self.I2, self.g
+        q1, q1dot, q2, q2dot = x.unbind(-1)
+        s1, s2, c2 = torch.sin(q1), torch.sin(q2), torch.cos(q2)
+        s12 = s1 * c2 + torch.cos(q1) * s2  # sin(q1 + q2)
+        M11 = I1 + I2 + m2 * l1**2 + 2 * m2 * l1 * lc2 * c2
+        M12 = I2 + m2 * l1 * lc2 * c2
+        M22 = I2
+        # C(q, qdot) qdot
+        Cqdot1 = -m2 * l1 * lc2 * s2 * q2dot * (2 * q1dot + q2dot)
+        Cqdot2 = m2 * l1 * lc2 * s2 * q1dot**2
+        tau_g1 = -m1 * g * lc1 * s1 - m2 * g * (l1 * s1 + lc2 * s12)
+        tau_g2 = -m2 * g * lc2 * s12
+        tau2 = u[..., -1]
+        b1 = tau_g1 - Cqdot1 + u[..., 0] if self.actuated == "both" else tau_g1 - Cqdot1
+        q1ddot, q2ddot = self.solve(M11, M12, M12, M22, b1, tau_g2 - Cqdot2 + tau2)
+        return torch.stack((q1dot, q1ddot, q2dot, q2ddot), dim=-1)
 
     def elbow(self, x: Tensor) -> Tensor:
         """Position of the elbow, ``(..., nx)`` -> ``(..., 2)``."""
         q1 = x[..., 0]
         return torch.stack((self.l1 * torch.sin(q1), -self.l1 * torch.cos(q1)), dim=-1)
 
-    def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
-        c = self.coefficients()
-        l1, l2 = c["l1"], c["l2"]
-        return l1 * x.sin(0) + l2 * self._sin12(x), c["-l1"] * x.cos(0) - l2 * self._cos12(x)
+    def tip(self, x: Tensor) -> Tensor:
+        l1, l2 = self.l1, self.l2
+        q1, q2 = x[..., 0], x[..., 2]
+        s1, c1, s2, c2 = torch.sin(q1), torch.cos(q1), torch.sin(q2), torch.cos(q2)
+        s12, c12 = s1 * c2 + c1 * s2, c1 * c2 - s1 * s2  # sin and cos of q1 + q2
+        return torch.stack((l1 * s1 + l2 * s12, -l1 * c1 - l2 * c12), dim=-1)
 
-    def energy_of(self, x: Components) -> Tensor:
-        c = self.coefficients()
-        m11, m12, _, m22 = self.mass_matrix_of(x)
-        q1dot, q2dot = x[1], x[3]
-        # qdot^T M qdot = q1dot (M11 q1dot + 2 M12 q2dot) + M22 q2dot^2
-        twice_kinetic = q1dot * torch.add(m11 * q1dot, m12 * q2dot, alpha=2) + m22 * (q2dot * q2dot)
-        potential = c["-g1"] * x.cos(0) - c["g12"] * self._cos12(x)  # -m1 g lc1 c1 - m2 g (l1 c1 + lc2 c12)
-        return torch.add(potential, twice_kinetic, alpha=0.5)
+    def energy(self, x: Tensor) -> Tensor:
+        m1, m2, l1, lc1, lc2, I1, I2, g = self.m1, self.m2, self.l1, self.lc1, self.lc2, self.I1, self.I2, self.g
+        q1, q1dot, q2, q2dot = x.unbind(-1)
+        s1, c1, s2, c2 = torch.sin(q1), torch.cos(q1), torch.sin(q2), torch.cos(q2)
+        c12 = c1 * c2 - s1 * s2  # cos(q1 + q2)
+        M11 = I1 + I2 + m2 * l1**2 + 2 * m2 * l1 * lc2 * c2
+        M12 = I2 + m2 * l1 * lc2 * c2
+        M22 = I2
+        kinetic = 0.5 * (M11 * q1dot**2 + 2 * M12 * q1dot * q2dot + M22 * q2dot**2)  # 1/2 qdot^T M qdot
+        potential = -m1 * g * lc1 * c1 - m2 * g * (l1 * c1 + lc2 * c12)
+        return kinetic + potential
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
         return x[..., 3:4] if self.actuated == "elbow" else x[..., (1, 3)]

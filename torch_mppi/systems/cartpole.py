@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import torch
 from torch import Tensor
 
-from torch_mppi.systems.base import Components, TwoDofMechanism
+from torch_mppi.systems.base import TwoDofMechanism
 
 
 class CartPole(TwoDofMechanism):
@@ -29,30 +28,31 @@ class CartPole(TwoDofMechanism):
     default_u_max = 50.0
     mass_groups = {"m1": ("m1",), "m2": ("m2",)}
 
-    def derive(self, m1, m2, l, g):
-        c = {"l": l, "-l": -l, "-g": -g, "m1+m2": m1 + m2, "m2 l": m2 * l, "m2 l^2": m2 * l**2}
-        return c | {"-m2 g l": -m2 * g * l}
+    def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
+        m1, m2, l, g = self.m1, self.m2, self.l, self.g
+        _, xdot, theta, thetadot = x.unbind(-1)
+        force = u[..., 0]
+        s, c = torch.sin(theta), torch.cos(theta)
+        # eq. 3.2, solved for the accelerations
+        xddot, thetaddot = self.solve(
+            c, l,
+            m1 + m2, m2 * l * c,
+            -g * s, force + m2 * l * thetadot**2 * s,
+        )
+        return torch.stack((xdot, xddot, thetadot, thetaddot), dim=-1)
 
-    def lhs(self, x: Components) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        c, cos_th = self.coefficients(), x.cos(2)
-        return cos_th, c["l"], c["m1+m2"], c["m2 l"] * cos_th
+    def tip(self, x: Tensor) -> Tensor:
+        cart, theta = x[..., 0], x[..., 2]
+        return torch.stack((cart + self.l * torch.sin(theta), -self.l * torch.cos(theta)), dim=-1)
 
-    def rhs(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
-        c, sin_th, thdot = self.coefficients(), x.sin(2), x[3]
-        force = u[0]
-        return c["-g"] * sin_th, force + c["m2 l"] * (thdot * thdot) * sin_th
-
-    def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
-        c = self.coefficients()
-        return x[0] + c["l"] * x.sin(2), c["-l"] * x.cos(2)
-
-    def energy_of(self, x: Components) -> Tensor:
-        c, xdot, cos_th, thdot = self.coefficients(), x[1], x.cos(2), x[3]
-        # 2 x kinetic: m1 xdot^2 + m2 |(xdot + l cos th thdot, l sin th thdot)|^2, expanded
-        twice_kinetic = c["m1+m2"] * (xdot * xdot) + c["m2 l^2"] * (thdot * thdot)
-        twice_kinetic = torch.add(twice_kinetic, c["m2 l"] * cos_th * xdot * thdot, alpha=2)
-        potential = c["-m2 g l"] * cos_th
-        return torch.add(potential, twice_kinetic, alpha=0.5)
+    def energy(self, x: Tensor) -> Tensor:
+        m1, m2, l, g = self.m1, self.m2, self.l, self.g
+        _, xdot, theta, thetadot = x.unbind(-1)
+        c = torch.cos(theta)
+        # 1/2 m1 xdot^2 + 1/2 m2 |tip velocity|^2, tip velocity (xdot + l c thdot, l s thdot)
+        kinetic = 0.5 * (m1 + m2) * xdot**2 + m2 * l * c * xdot * thetadot + 0.5 * m2 * l**2 * thetadot**2
+        potential = -m2 * g * l * c
+        return kinetic + potential
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
         return x[..., 1:2]

@@ -27,17 +27,21 @@ class LinearSystem(ControlAffineSystem):
         self.state_names = tuple(f"x{i}" for i in range(self.nx))
         self.control_names = tuple(f"u{i}" for i in range(self.nu))
         super().__init__(u_max=u_max, dtype=A.dtype, device=A.device)
+        self._set_matrices(A, B)
+
+    def _set_matrices(self, A: Tensor, B: Tensor) -> None:
         self.A, self.Bu = A, B
+        self._At, self._Bt = A.T.contiguous(), B.T.contiguous()  # the products below, as constants
 
     def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
-        return x @ self.A.T + u @ self.Bu.T
+        return x @ self._At + u @ self._Bt
 
     def G(self, x: Tensor) -> Tensor:
         return self.Bu.expand(x.shape[:-1] + self.Bu.shape)
 
     def to(self, *args, **kwargs) -> LinearSystem:
         new = super().to(*args, **kwargs)
-        new.A, new.Bu = self.A.to(new.u_max), self.Bu.to(new.u_max)
+        new._set_matrices(self.A.to(new.u_max), self.Bu.to(new.u_max))
         return new
 
     def upright(self) -> Tensor:

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import torch
 from torch import Tensor
 
-from torch_mppi.systems.base import Components, ControlAffineSystem
+from torch_mppi.systems.base import ControlAffineSystem
 
 
 class Pendulum(ControlAffineSystem):
@@ -26,21 +25,20 @@ class Pendulum(ControlAffineSystem):
     may_be_zero = ("b",)
     mass_groups = {"m": ("m",)}
 
-    def derive(self, m, l, g, b):
-        return {"l": l, "-l": -l, "b": b, "m l^2": m * l**2, "m l^2 / 2": m * l**2 / 2, "m g l": m * g * l}
+    def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
+        m, l, g, b = self.m, self.l, self.g, self.b
+        theta, thetadot = x.unbind(-1)
+        thetaddot = (u[..., 0] - m * g * l * torch.sin(theta) - b * thetadot) / (m * l**2)
+        return torch.stack((thetadot, thetaddot), dim=-1)
 
-    def derivative(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
-        c, thdot = self.coefficients(), x[1]
-        thddot = (u[0] - c["m g l"] * x.sin(0) - c["b"] * thdot) / c["m l^2"]
-        return thdot, thddot
+    def tip(self, x: Tensor) -> Tensor:
+        theta = x[..., 0]
+        return torch.stack((self.l * torch.sin(theta), -self.l * torch.cos(theta)), dim=-1)
 
-    def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
-        c = self.coefficients()
-        return c["l"] * x.sin(0), c["-l"] * x.cos(0)
-
-    def energy_of(self, x: Components) -> Tensor:
-        c, thdot = self.coefficients(), x[1]
-        return c["m l^2 / 2"] * (thdot * thdot) - c["m g l"] * x.cos(0)
+    def energy(self, x: Tensor) -> Tensor:
+        m, l, g = self.m, self.l, self.g
+        theta, thetadot = x.unbind(-1)
+        return 0.5 * m * l**2 * thetadot**2 - m * g * l * torch.cos(theta)
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
         return x[..., 1:2]
