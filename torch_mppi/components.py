@@ -217,6 +217,8 @@ class Stacked:
             _materializing = before
 
     def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
         method = getattr(Tensor, name, None)
         if method is None or not callable(method):
             return getattr(self.tensor(), name)  # e.g. .T, .mT: on the stacked tensor
@@ -351,6 +353,44 @@ _STRUCTURAL = {
 
 
 _materializing = False  # within Stacked.tensor(): torch.stack is the real one
+_NONE = object()
+# a binary operation ``c op x`` whose left operand ``c`` is a constant, as an operation of ``x`` and the number
+_REFLECTED: dict[Any, Any] = {
+    Tensor.add: lambda x, c: Tensor.add(x, c), Tensor.mul: lambda x, c: Tensor.mul(x, c),
+    Tensor.sub: lambda x, c: torch.rsub(x, c), Tensor.div: lambda x, c: Tensor.__rtruediv__(x, c),
+    Tensor.pow: lambda x, c: torch.pow(c, x),
+}
+
+
+def _scalar_constant(a: Any) -> float | None:
+    """A 0-d floating-point constant of the graph being traced as a Python number (else ``None``)."""
+    if type(a) is Tensor and a.ndim == 0 and a.dtype.is_floating_point:
+        value = _constant_values(a)
+        return float(value) if value is not None else None
+    return None
+
+
+def _literals(func: Any, args: Sequence, kwargs: dict) -> tuple[Any, Sequence, Any]:
+    """``func`` and ``args`` with 0-d constants (a system's parameters, a cost's weights) as Python numbers, so
+    that they are literals of the compiled code rather than loads from memory: an operation on constants
+    alone is computed outside the trace (a constant again), a binary operator whose left operand is a
+    constant becomes the reflected operator of the right one. Returns ``(func, args, result or _NONE)``."""
+    values = [_scalar_constant(a) for a in args]
+    if all(v is None for v in values):
+        return func, args, _NONE
+    if not any(isinstance(a, (Tensor, Stacked)) and v is None for a, v in zip(args, values)) and not any(
+            isinstance(v, (Tensor, Stacked)) for v in kwargs.values()):
+        from torch.fx.experimental.proxy_tensor import disable_proxy_modes_tracing
+
+        with disable_proxy_modes_tracing():  # constants only: folded now
+            return func, args, func(*args, **kwargs)
+    if func not in ELEMENTWISE:
+        return func, args, _NONE
+    if values[0] is not None:  # the constant is the tensor the method is called on
+        if func not in _REFLECTED or len(args) != 2 or kwargs:
+            return func, args, _NONE
+        return _REFLECTED[func], (args[1], values[0]), _NONE  # (the numbers are the same)
+    return func, tuple(a if v is None else v for a, v in zip(args, values)), _NONE
 
 
 class _ComponentMode(TorchFunctionMode):
@@ -359,6 +399,10 @@ class _ComponentMode(TorchFunctionMode):
 
     def __torch_function__(self, func, types, args=(), kwargs=None):
         kwargs = kwargs or {}
+        if any(type(a) is Tensor and a.ndim == 0 for a in args):
+            func, args, folded = _literals(func, args, kwargs)
+            if folded is not _NONE:
+                return folded
         if (func is torch.stack or func is torch.cat) and not _materializing:
             items = args[0] if args else kwargs.get("tensors")
             dim = args[1] if len(args) > 1 else kwargs.get("dim", 0)

@@ -74,13 +74,18 @@ class CostSum(Cost):
             self.terms.extend(term.terms if isinstance(term, CostSum) else [term])
 
     def _sum(self, part: str, *args: Tensor) -> Tensor:
-        values = [getattr(term, part)(*args) for term in self.terms if term.has(part)]
-        if not values:
-            return _zeros(*args)
-        total = values[0]
-        for value in values[1:]:
-            total = total + value
-        return total
+        total = None
+        for term in self.terms:
+            if term.has(part):
+                weight = 1.0
+                if isinstance(term, Scaled):  # the weight as add's alpha (in eager code a product with a Python
+                    term, weight = term.cost, term.weight  # number costs twice an add)
+                value = getattr(term, part)(*args)
+                if total is None:
+                    total = value if weight == 1.0 else weight * value
+                else:
+                    total = torch.add(total, value, alpha=weight)
+        return _zeros(*args) if total is None else total
 
     def running(self, x: Tensor, u: Tensor) -> Tensor:
         return self._sum("running", x, u)
@@ -272,9 +277,12 @@ class EnergyError(StateCost):
         self.system = system
         self.target = float(system.energy(system.upright()))
         self.scale = abs(self.target) if self.target != 0 else 1.0
+        self._target = torch.tensor(self.target, dtype=system.dtype, device=system.device)
+        self._inverse_square = torch.tensor(1.0 / self.scale**2, dtype=system.dtype, device=system.device)
 
     def value(self, x: Tensor) -> Tensor:
-        return ((self.system.energy(x) - self.target) / self.scale) ** 2
+        error = self.system.energy(x) - self._target  # ((E - E*) / |E*|)^2
+        return error * error * self._inverse_square
 
 
 class TipDistance(StateCost):

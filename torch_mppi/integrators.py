@@ -20,7 +20,7 @@ Step = Integrator  # (the name the controllers use for the step of their rollout
 
 def euler(system: ControlAffineSystem, x: Tensor, u: Tensor, dt: float) -> Tensor:
     """Explicit Euler, the step of Algorithm 1: ``x + (f(x) + G(x) u) dt``."""
-    return x + dt * system.dynamics(x, u)
+    return torch.add(x, system.dynamics(x, u), alpha=dt)  # x + dt xdot (one operation)
 
 
 def semi_implicit_euler(system: ControlAffineSystem, x: Tensor, u: Tensor, dt: float) -> Tensor:
@@ -38,10 +38,11 @@ def semi_implicit_euler(system: ControlAffineSystem, x: Tensor, u: Tensor, dt: f
 def rk4(system: ControlAffineSystem, x: Tensor, u: Tensor, dt: float) -> Tensor:
     """Classical fourth-order Runge-Kutta with ``u`` held over the step."""
     k1 = system.dynamics(x, u)
-    k2 = system.dynamics(x + (0.5 * dt) * k1, u)
-    k3 = system.dynamics(x + (0.5 * dt) * k2, u)
-    k4 = system.dynamics(x + dt * k3, u)
-    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    k2 = system.dynamics(torch.add(x, k1, alpha=0.5 * dt), u)  # x + dt/2 k1
+    k3 = system.dynamics(torch.add(x, k2, alpha=0.5 * dt), u)
+    k4 = system.dynamics(torch.add(x, k3, alpha=dt), u)
+    slope = torch.add(torch.add(k1, k2 + k3, alpha=2.0), k4)  # k1 + 2 k2 + 2 k3 + k4
+    return torch.add(x, slope, alpha=dt / 6.0)
 
 
 INTEGRATORS: dict[str, Integrator] = {"euler": euler, "semi_implicit_euler": semi_implicit_euler, "rk4": rk4}

@@ -4,9 +4,9 @@ Every state is ``(..., nx)`` and every control ``(..., nu)``: leading dimensions
 writes its physics once, in :meth:`ControlAffineSystem.dynamics`, on such tensors with plain arithmetic; ``f``,
 ``G`` and ``B`` follow from it (the dynamics are affine in ``u``).
 
-Physical parameters are attributes named as in the equations (``self.m1``, ``self.l``): Python numbers as
-given (so a float64 copy is exact and compiled code gets literals), or tensors, which may carry batch
-dimensions of their own and broadcast against the batch shape ``x.shape[:-1]`` (a parameter of shape
+Physical parameters are attributes named as in the equations (``self.m1``, ``self.l``): tensors of the
+system's dtype, 0-d for a number (converted from the value as given, so a float64 copy is exact), which may
+carry batch dimensions of their own and broadcast against the batch shape ``x.shape[:-1]`` (a parameter of shape
 ``(E, 1)`` gives one parameter set per episode of a ``(E, K, nx)`` batch of rollouts; shape ``(E,)`` one per
 episode of a ``(E, nx)`` batch of plants).
 """
@@ -15,10 +15,25 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import torch
 from torch import Tensor
+
+
+def per_state(x: Any, owner: Any, name: str, compute: Callable[[], Any]) -> Any:
+    """``compute()`` once per state ``x`` for ``owner``: the costs and the dynamics evaluated at one state of a
+    rollout share the terms they have in common (sines, a mass matrix). Only the last state ``owner`` saw is
+    remembered, and only while it is the same object, unchanged in place."""
+    version = x._version if isinstance(x, Tensor) else 0
+    memo = owner.__dict__.get("_per_state")
+    if memo is None or memo[0] is not x or memo[1] != version:
+        memo = owner.__dict__["_per_state"] = (x, version, {})
+    terms = memo[2]
+    if name not in terms:
+        terms[name] = compute()
+    return terms[name]
 
 
 def wrap_angle(e: Tensor) -> Tensor:
@@ -77,14 +92,21 @@ class ControlAffineSystem:
 
     # -- parameters -------------------------------------------------------------------------------
     def _set_params(self, values: dict[str, float | Tensor], dtype: torch.dtype, device: Any) -> None:
-        """Set the parameters from ``values`` as given: a number stays a Python number, a tensor becomes one
-        of ``dtype``. :attr:`params` holds them all as tensors (0-d for numbers)."""
+        """Set the parameters from ``values`` as given (kept in :attr:`values`: a copy in another dtype starts
+        from them). Each is an attribute, a tensor of ``dtype`` (0-d for a number: in eager code a product with
+        a 0-d tensor costs half the product with a Python number; traced for compiling, 0-d constants become
+        literals of the compiled code), and :attr:`params` holds them all."""
         self.values = {k: float(v) if isinstance(v, (int, float)) else v for k, v in values.items()}
         self.params: dict[str, Tensor] = {
             k: torch.as_tensor(v, dtype=dtype, device=device) for k, v in self.values.items()
         }
-        for name, value in self.values.items():
-            setattr(self, name, value if isinstance(value, float) else self.params[name])
+        for name, value in self.params.items():
+            setattr(self, name, value)
+        self.__dict__.pop("_per_state", None)  # (a copy with new parameters shares no terms)
+        self.setup()
+
+    def setup(self) -> None:
+        """Compute the constants of the equations from the parameters (attributes), when they are set."""
 
     def _set_bounds(self, dtype: torch.dtype, device: Any) -> None:
         u_max, u_min = self._bounds

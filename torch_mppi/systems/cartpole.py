@@ -7,7 +7,7 @@ import math
 import torch
 from torch import Tensor
 
-from torch_mppi.systems.base import TwoDofMechanism
+from torch_mppi.systems.base import TwoDofMechanism, per_state
 
 
 class CartPole(TwoDofMechanism):
@@ -28,30 +28,38 @@ class CartPole(TwoDofMechanism):
     default_u_max = 50.0
     mass_groups = {"m1": ("m1",), "m2": ("m2",)}
 
+    def setup(self) -> None:
+        self.total_mass = self.m1 + self.m2
+        self.pole_mass_length = self.m2 * self.l  # m2 l
+
+    def sin_cos(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        """``sin theta`` and ``cos theta`` (computed once per state)."""
+        return per_state(x, self, "sin_cos", lambda: (torch.sin(x[..., 2]), torch.cos(x[..., 2])))
+
     def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
-        m1, m2, l, g = self.m1, self.m2, self.l, self.g
-        _, xdot, theta, thetadot = x.unbind(-1)
+        l, g, m2l = self.l, self.g, self.pole_mass_length
+        _, xdot, _, thetadot = x.unbind(-1)
         force = u[..., 0]
-        s, c = torch.sin(theta), torch.cos(theta)
+        s, c = self.sin_cos(x)
         # eq. 3.2, solved for the accelerations
         xddot, thetaddot = self.solve(
             c, l,
-            m1 + m2, m2 * l * c,
-            -g * s, force + m2 * l * thetadot**2 * s,
+            self.total_mass, m2l * c,
+            -g * s, force + m2l * (thetadot * thetadot) * s,
         )
         return torch.stack((xdot, xddot, thetadot, thetaddot), dim=-1)
 
     def tip(self, x: Tensor) -> Tensor:
-        cart, theta = x[..., 0], x[..., 2]
-        return torch.stack((cart + self.l * torch.sin(theta), -self.l * torch.cos(theta)), dim=-1)
+        s, c = self.sin_cos(x)
+        return torch.stack((x[..., 0] + self.l * s, -self.l * c), dim=-1)
 
     def energy(self, x: Tensor) -> Tensor:
-        m1, m2, l, g = self.m1, self.m2, self.l, self.g
-        _, xdot, theta, thetadot = x.unbind(-1)
-        c = torch.cos(theta)
+        l, g, m2l = self.l, self.g, self.pole_mass_length
+        _, xdot, _, thetadot = x.unbind(-1)
+        _, c = self.sin_cos(x)
         # 1/2 m1 xdot^2 + 1/2 m2 |tip velocity|^2, tip velocity (xdot + l c thdot, l s thdot)
-        kinetic = 0.5 * (m1 + m2) * xdot**2 + m2 * l * c * xdot * thetadot + 0.5 * m2 * l**2 * thetadot**2
-        potential = -m2 * g * l * c
+        kinetic = 0.5 * (self.total_mass * xdot * xdot + m2l * l * thetadot * thetadot) + m2l * c * xdot * thetadot
+        potential = -m2l * g * c
         return kinetic + potential
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
