@@ -3,6 +3,7 @@
     python experiments/bench.py                 # the whole grid (takes a while: every size compiles once)
     python experiments/bench.py --quick         # acrobot, K = 1024 and 4096, float32
     python experiments/bench.py --out bench.md  # also write the tables to a file
+    python experiments/bench.py --only costs    # one cost written four ways, and a model as a plain function
 
 Commands: for cart-pole and acrobot, K samples, T = 100 knots of 0.01 s with one model step per knot (Euler
 by default, ``--integrator rk4``), the swing-up cost of ``torch_mppi.costs.swingup_cost``, an absolute
@@ -17,6 +18,7 @@ medians. Compile time is excluded from them and quoted separately.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import resource
 import statistics
@@ -33,8 +35,9 @@ if (ROOT / ".peer").is_dir():  # a side install: pip install --target .peer pyto
     sys.path.insert(0, str(ROOT / ".peer"))
 
 from torch_mppi import MPPI, GaussianNoise, evaluate, mismatched, simulate, swingup_cost  # noqa: E402
+from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState  # noqa: E402
 from torch_mppi.integrators import get_integrator  # noqa: E402
-from torch_mppi.systems import Acrobot, CartPole  # noqa: E402
+from torch_mppi.systems import Acrobot, CartPole, FunctionSystem  # noqa: E402
 
 SYSTEMS = {"cartpole": (CartPole, 10.0), "acrobot": (Acrobot, 3.0)}  # system, noise std
 DT, LAMBDA = 0.01, 1.0
@@ -88,8 +91,9 @@ def first_call(fn) -> float:
     return time.perf_counter() - start
 
 
-def interleaved(fns: dict, rounds: int, per_round: int) -> dict[str, float]:
-    """Median seconds per call of each function, timing them in turn, ``rounds`` times."""
+def interleaved(fns: dict, rounds: int, per_round: int, also_best: bool = False):
+    """Median seconds per call of each function, timing them in turn, ``rounds`` times (and, with
+    ``also_best``, the shortest call of each: on a busy machine the less disturbed measure)."""
     times: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(rounds):
         for name, fn in fns.items():
@@ -97,7 +101,8 @@ def interleaved(fns: dict, rounds: int, per_round: int) -> dict[str, float]:
                 start = time.perf_counter()
                 fn()
                 times[name].append(time.perf_counter() - start)
-    return {name: statistics.median(ts) for name, ts in times.items()}
+    medians = {name: statistics.median(ts) for name, ts in times.items()}
+    return (medians, {name: min(ts) for name, ts in times.items()}) if also_best else medians
 
 
 def command_table(args) -> str:
@@ -225,6 +230,95 @@ def fresh_process_table(args) -> str:
     rows.append(f"\nPeak resident memory of the default 10 s episode: eager {rss[0]:.0f} MB, compiled {rss[1]:.0f} MB.")
     return "\n".join(rows)
 
+QUADRATIC_WEIGHTS, CONTROL_WEIGHT = (10.0, 1.0, 10.0, 1.0), 1e-3
+
+
+def quadratic_function(model):
+    """The state-and-control quadratic as a user writes it, on ``(..., nx)`` and ``(..., nu)`` tensors."""
+    goal, weights = model.upright(), torch.tensor(QUADRATIC_WEIGHTS, dtype=model.dtype)
+
+    def q(x, u):
+        return ((x - goal) ** 2 * weights).sum(-1) + CONTROL_WEIGHT * (u**2).sum(-1)
+
+    return q
+
+
+class TensorQuadratic(Cost):
+    """The same quadratic as a Cost subclass whose running cost works on tensors."""
+
+    def __init__(self, model):
+        self.q = quadratic_function(model)
+
+    def running(self, x, u):
+        return self.q(x, u)
+
+
+def acrobot_function(m1=1.0, m2=1.0, l1=1.0, lc1=0.5, lc2=0.5, I1=1 / 3, I2=1 / 3, g=9.81):
+    """The acrobot (eq. 3.3) as a user writes it: one function of ``(..., 4)`` and ``(..., 1)`` tensors."""
+
+    def f(x, u):
+        q1, q1dot, q2, q2dot = x.unbind(-1)
+        s1, s2, c2 = torch.sin(q1), torch.sin(q2), torch.cos(q2)
+        s12 = torch.sin(q1 + q2)
+        M11 = I1 + I2 + m2 * l1**2 + 2 * m2 * l1 * lc2 * c2
+        M12 = I2 + m2 * l1 * lc2 * c2
+        Cqdot1 = -2 * m2 * l1 * lc2 * s2 * q1dot * q2dot - m2 * l1 * lc2 * s2 * q2dot**2
+        Cqdot2 = m2 * l1 * lc2 * s2 * q1dot**2
+        tau1 = -m1 * g * lc1 * s1 - m2 * g * (l1 * s1 + lc2 * s12) - Cqdot1
+        tau2 = -m2 * g * lc2 * s12 - Cqdot2 + u[..., 0]
+        det = M11 * I2 - M12 * M12
+        return torch.stack((q1dot, (I2 * tau1 - M12 * tau2) / det, q2dot, (M11 * tau2 - M12 * tau1) / det), dim=-1)
+
+    return f
+
+
+def cost_table(args) -> str:
+    """One cost written four ways, and the acrobot as a plain function: acrobot, compiled, ratios in one run."""
+    pm = peer_module()
+    dtype = args.dtypes[0]
+    header = ("| K | built-in cost (ms, median / best) | plain function | Cost subclass on tensors "
+              "| plain-function model | pytorch_mppi compiled, same function |")
+    rows = [header, "|" + "---|" * (header.count("|") - 1)]
+    for K in args.samples:
+        model = Acrobot(dtype=dtype)
+        function_model = FunctionSystem(acrobot_function(), nx=4, nu=1, u_max=20.0, angles=(True, False, True, False),
+                                        upright=(math.pi, 0.0, 0.0, 0.0), dtype=dtype)
+        built_in = (QuadraticState(model, QUADRATIC_WEIGHTS, wrap=False)
+                    + ControlQuadratic(1, 2 * CONTROL_WEIGHT, dtype=dtype))
+        variants = {"built-in": (model, built_in), "function": (model, quadratic_function(model)),
+                    "subclass": (model, TensorQuadratic(model)), "model": (function_model, built_in)}
+        fns, compile_s = {}, {}
+        for name, (m, cost) in variants.items():
+            ctrl = MPPI(m, cost, GaussianNoise(1, std=3.0, dtype=dtype), num_samples=K, horizon=args.horizon, dt=DT,
+                        integrator=args.integrator, lambda_=LAMBDA, temperature="absolute", keep_nominal=False,
+                        compile=True)
+            x = m.hanging() + 0.1
+            compile_s[name] = first_call(lambda c=ctrl, x=x: c.command(x))
+            assert ctrl.compiled, name
+            fns[name] = lambda c=ctrl, x=x: c.command(x)
+        if pm is not None:
+            q, step = quadratic_function(model), get_integrator(args.integrator)
+            peer = pm.MPPI(lambda x, u, m=model, step=step: step(m, x, u, DT), lambda x, u, q=q: q(x, u) * DT, model.nx,
+                           torch.eye(1, dtype=dtype) * 9.0, num_samples=K, horizon=args.horizon, lambda_=LAMBDA,
+                           u_min=model.u_min, u_max=model.u_max, sample_null_action=True)
+            import torch._dynamo as dynamo
+
+            dynamo.reset()
+            peer.compile()
+            x = model.hanging() + 0.1
+            compile_s["peer"] = first_call(lambda c=peer, x=x: c.command(x))
+            fns["peer"] = lambda c=peer, x=x: c.command(x)
+        t, best = interleaved(fns, args.rounds, 5, also_best=True)
+        base, best_base = t["built-in"], best["built-in"]
+        cells = [f"{base * 1e3:.3f} / {best_base * 1e3:.3f}"] + [
+            f"{t[k] * 1e3:.3f} / {best[k] * 1e3:.3f} ({t[k] / base:.2f}x / {best[k] / best_base:.2f}x)"
+            if k in t else "-" for k in ("function", "subclass", "model", "peer")
+        ]
+        rows.append(f"| {K} | " + " | ".join(cells) + " |")
+        print(rows[-1], flush=True)
+    return "\n".join(rows)
+
+
 TARGETS_MS = {1024: 0.8, 4096: 1.5}  # issue 5: the acrobot's compiled float32 command, T = 100, 2 threads
 
 
@@ -264,10 +358,15 @@ def main() -> None:
     parser.add_argument("--batch-duration", type=float, default=1.0, help="seconds of each batched episode")
     parser.add_argument("--sequential", type=int, default=8, help="episodes run one after another")
     parser.add_argument("--target-commands", type=int, default=1000, help="commands timed for the targets table")
-    parser.add_argument("--skip", nargs="*", default=[], choices=["commands", "targets", "episodes", "fresh"])
+    parser.add_argument("--skip", nargs="*", default=[], choices=["commands", "targets", "episodes", "fresh", "costs"])
+    parser.add_argument("--only", choices=["commands", "targets", "episodes", "fresh", "costs"],
+                        help="run this table alone (with --only costs: acrobot, K = 1024 and 4096, float32)")
     parser.add_argument("--out", type=Path, help="also write the tables (Markdown) here")
     args = parser.parse_args()
-    if args.quick:
+    tables = ["commands", "targets", "episodes", "fresh", "costs"]
+    if args.only:
+        args.skip = [t for t in tables if t != args.only]
+    if args.quick or args.only == "costs":
         args.systems, args.samples, args.dtypes = ["acrobot"], [1024, 4096], ["float32"]
     args.dtypes = [getattr(torch, d) for d in args.dtypes]
     torch.set_num_threads(args.threads)
@@ -280,6 +379,9 @@ def main() -> None:
     if "commands" not in args.skip:
         parts.append("Milliseconds per command (medians); ratios are speed-ups of this project.\n\n"
                      + command_table(args))
+    if "costs" not in args.skip:
+        parts.append("One cost written four ways (acrobot, compiled, milliseconds per command, median / best; in "
+                     "brackets the ratios to the built-in cost):\n\n" + cost_table(args))
     if "targets" not in args.skip:
         parts.append("Milliseconds per command, command after command:\n\n" + target_table(args))
     if "episodes" not in args.skip:

@@ -199,3 +199,15 @@ def test_a_function_system_compiles_to_the_eager_numbers(integrator, monkeypatch
         assert ctrl.compiled == compile
         plans.append(ctrl.plan)
     torch.testing.assert_close(plans[1], plans[0], rtol=1e-9, atol=1e-9)
+
+
+def test_terms_shared_at_one_state_follow_changes_of_the_state_and_of_the_parameters():
+    ac = Acrobot(dtype=F64)
+    x = random_states(5)
+    before = ac.energy(x)
+    assert torch.equal(ac.energy(x), before)  # (the sines and the mass matrix of x computed once)
+    x[:, 2] += 0.5  # changed in place: computed again
+    torch.testing.assert_close(ac.energy(x), Acrobot(dtype=F64).energy(x.clone()), rtol=0, atol=0)
+    heavier = ac.replace(m2=2.0)  # a copy with other parameters shares nothing with the original
+    torch.testing.assert_close(heavier.energy(x), Acrobot(dtype=F64, m2=2.0).energy(x.clone()), rtol=0, atol=0)
+    torch.testing.assert_close(heavier.dynamics(x, x[:, :1]), Acrobot(dtype=F64, m2=2.0).dynamics(x.clone(), x[:, :1]))

@@ -21,11 +21,16 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
+_dynamo_compiling = getattr(getattr(torch, "compiler", None), "is_compiling", lambda: False)
+
 
 def per_state(x: Any, owner: Any, name: str, compute: Callable[[], Any]) -> Any:
     """``compute()`` once per state ``x`` for ``owner``: the costs and the dynamics evaluated at one state of a
     rollout share the terms they have in common (sines, a mass matrix). Only the last state ``owner`` saw is
-    remembered, and only while it is the same object, unchanged in place."""
+    remembered, and only while it is the same object, unchanged in place. Under ``torch.compile`` (which would
+    guard on the remembered state) it is computed each time."""
+    if _dynamo_compiling():
+        return compute()
     version = x._version if isinstance(x, Tensor) else 0
     memo = owner.__dict__.get("_per_state")
     if memo is None or memo[0] is not x or memo[1] != version:
