@@ -76,9 +76,10 @@ class Acrobot(TwoDofMechanism):
         Cqdot2 = h * q1dot * q1dot
         tau_g1 = -self.gravity1 * s1 - self.gravity12 * s12  # -m1 g lc1 s1 - m2 g (l1 s1 + lc2 s12)
         tau_g2 = -self.gravity12 * s12  # -m2 g lc2 s12
-        tau1 = u[..., 0] if self.actuated == "both" else 0.0  # B u
-        tau2 = u[..., -1]
-        q1ddot, q2ddot = self.solve(M11, M12, M12, M22, tau_g1 - Cqdot1 + tau1, tau_g2 - Cqdot2 + tau2)
+        b1, b2 = tau_g1 - Cqdot1, tau_g2 - Cqdot2 + u[..., -1]  # tau_g - C qdot + B u
+        if self.actuated == "both":
+            b1 = b1 + u[..., 0]
+        q1ddot, q2ddot = self.solve(M11, M12, M12, M22, b1, b2)
         return torch.stack((q1dot, q1ddot, q2dot, q2ddot), dim=-1)
 
     def elbow(self, x: Tensor) -> Tensor:

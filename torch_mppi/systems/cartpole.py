@@ -31,6 +31,7 @@ class CartPole(TwoDofMechanism):
     def setup(self) -> None:
         self.total_mass = self.m1 + self.m2
         self.pole_mass_length = self.m2 * self.l  # m2 l
+        self.pole_inertia = self.m2 * self.l**2  # m2 l^2, about the pivot
 
     def sin_cos(self, x: Tensor) -> tuple[Tensor, Tensor]:
         """``sin theta`` and ``cos theta`` (computed once per state)."""
@@ -54,13 +55,13 @@ class CartPole(TwoDofMechanism):
         return torch.stack((x[..., 0] + self.l * s, -self.l * c), dim=-1)
 
     def energy(self, x: Tensor) -> Tensor:
-        l, g, m2l = self.l, self.g, self.pole_mass_length
+        m2l = self.pole_mass_length
         _, xdot, _, thetadot = x.unbind(-1)
         _, c = self.sin_cos(x)
         # 1/2 m1 xdot^2 + 1/2 m2 |tip velocity|^2, tip velocity (xdot + l c thdot, l s thdot)
-        kinetic = 0.5 * (self.total_mass * xdot * xdot + m2l * l * thetadot * thetadot) + m2l * c * xdot * thetadot
-        potential = -m2l * g * c
-        return kinetic + potential
+        twice_kinetic = self.total_mass * xdot * xdot + self.pole_inertia * thetadot * thetadot
+        potential = -(m2l * self.g) * c  # m2 g times the tip height -l c
+        return torch.add(potential, twice_kinetic, alpha=0.5) + m2l * c * xdot * thetadot
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
         return x[..., 1:2]
