@@ -9,13 +9,12 @@ runs every controller against them and prints a table.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import torch
 from torch import Tensor
 
-from torch_mppi.costs import Cost, Value
-from torch_mppi.systems.base import Components, ControlAffineSystem
+from torch_mppi.costs import Cost
+from torch_mppi.systems.base import ControlAffineSystem
 
 
 def sample_mask(num_samples: int, share: float, seed: int = 0) -> Tensor:
@@ -29,36 +28,29 @@ def sample_mask(num_samples: int, share: float, seed: int = 0) -> Tensor:
     return mask
 
 
-class FaultyModel(ControlAffineSystem):
+class FaultyModel:
     """``model`` whose state derivative is ``value`` (NaN by default, or +-inf) for a share of the samples.
 
-    ``num_samples`` is the K of the rollouts it is used in (the mask is over the last dimension of the rollout's
-    components); ``raises``: every evaluation raises a ``RuntimeError`` instead. Everything else (parameters,
-    bounds, geometry) is the wrapped model's.
+    ``num_samples`` is the K of the rollouts it is used in (the mask is over the sample dimension, the one before
+    the state's); ``raises``: every evaluation raises a ``RuntimeError`` instead. Everything else (parameters,
+    bounds, geometry) is the wrapped model's: attributes are looked up there.
     """
 
     def __init__(self, model: ControlAffineSystem, share: float, num_samples: int, value: float = math.nan,
                  raises: bool = False, seed: int = 0) -> None:
-        self.__dict__["inner"] = model
-        self.nu, self.nx = model.nu, model.nx
-        self.params, self.u_min, self.u_max = model.params, model.u_min, model.u_max
-        self.share, self.value, self.raises = share, float(value), raises
+        self.inner, self.share, self.value, self.raises = model, share, float(value), raises
         self.mask = sample_mask(num_samples, share, seed).to(model.device)
 
     def __getattr__(self, name: str):
         return getattr(self.__dict__["inner"], name)
 
-    def derivative(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, ...]:
+    def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
         if self.raises:
             raise RuntimeError("FaultyModel: the model raised (an injected fault)")
-        xdot = self.inner.derivative(x, u)
-        if self.share == 0.0 or xdot[0].shape[-1:] != self.mask.shape:
+        xdot = self.inner.dynamics(x, u)
+        if self.share == 0.0 or xdot.ndim < 2 or xdot.shape[-2] != self.mask.shape[0]:
             return xdot  # the plant's step (one state per episode) stays healthy
-        bad = torch.full((), self.value, dtype=xdot[0].dtype, device=xdot[0].device)
-        return tuple(torch.where(self.mask, bad, d) for d in xdot)
-
-    def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
-        return self.inner.dynamics(x, u)
+        return torch.where(self.mask.unsqueeze(-1), torch.full_like(xdot, self.value), xdot)
 
     def __repr__(self) -> str:
         return f"FaultyModel({self.inner!r}, share={self.share}, value={self.value})"
@@ -72,11 +64,11 @@ class OverflowingCost(Cost):
         self.cost, self.share = cost, share
         self.mask = sample_mask(num_samples, share, seed)
 
-    def running_of(self, x: Components, u: Sequence[Tensor]) -> Value:
-        value = self.cost.running_of(x, u)
-        if not isinstance(value, Tensor) or value.shape[-1:] != self.mask.shape:
+    def running(self, x: Tensor, u: Tensor) -> Tensor:
+        value = self.cost.running(x, u)
+        if value.ndim < 1 or value.shape[-1] != self.mask.shape[0]:
             return value
         return value + torch.where(self.mask.to(value.device), 1e30, 0.0).to(value.dtype) * 1e30
 
-    def terminal_of(self, x: Components) -> Value:
-        return self.cost.terminal_of(x)
+    def terminal(self, x: Tensor) -> Tensor:
+        return self.cost.terminal(x)

@@ -32,11 +32,12 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
-from torch_mppi.costs import Cost
+from torch_mppi.components import Components
+from torch_mppi.costs import Cost, as_cost
 from torch_mppi.integrators import get_integrator, get_step
 from torch_mppi.noise import GaussianNoise
 from torch_mppi.rollout import accumulate, finite_or_inf, rollout_of, stack_states
-from torch_mppi.systems.base import Components, ControlAffineSystem
+from torch_mppi.systems.base import ControlAffineSystem
 
 CONTROLLERS: dict[str, type[SamplingController]] = {}  # controller=NAME of the app -> class (filled on import)
 COMMON_DIAGNOSTICS = ("min_cost", "mean_cost", "clamped", "ess", "nonfinite", "kept_plan")
@@ -312,7 +313,7 @@ class SamplingController:
         self.noise_decay = _checks.positive("noise_decay", noise_decay)
         if noise.nu != self.noise_width(model):
             raise ValueError(f"noise has nu={noise.nu}: {self.noise_width(model)} (the model's nu) is required")
-        self.model, self.cost = model, cost
+        self.model, self.cost = model, as_cost(cost)
         self.noise = noise.to(device=model.device, dtype=model.dtype)
 
         def as_t(v, default):

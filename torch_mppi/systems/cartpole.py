@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import torch
 from torch import Tensor
 
-from torch_mppi.systems.base import Components, TwoDofMechanism
+from torch_mppi.systems.base import TwoDofMechanism, per_state
 
 
 class CartPole(TwoDofMechanism):
@@ -29,30 +28,40 @@ class CartPole(TwoDofMechanism):
     default_u_max = 50.0
     mass_groups = {"m1": ("m1",), "m2": ("m2",)}
 
-    def derive(self, m1, m2, l, g):
-        c = {"l": l, "-l": -l, "-g": -g, "m1+m2": m1 + m2, "m2 l": m2 * l, "m2 l^2": m2 * l**2}
-        return c | {"-m2 g l": -m2 * g * l}
+    def setup(self) -> None:
+        self.total_mass = self.m1 + self.m2
+        self.pole_mass_length = self.m2 * self.l  # m2 l
+        self.pole_inertia = self.m2 * self.l**2  # m2 l^2, about the pivot
 
-    def lhs(self, x: Components) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        c, cos_th = self.coefficients(), x.cos(2)
-        return cos_th, c["l"], c["m1+m2"], c["m2 l"] * cos_th
+    def sin_cos(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        """``sin theta`` and ``cos theta`` (computed once per state)."""
+        return per_state(x, self, "sin_cos", lambda: (torch.sin(x[..., 2]), torch.cos(x[..., 2])))
 
-    def rhs(self, x: Components, u: Sequence[Tensor]) -> tuple[Tensor, Tensor]:
-        c, sin_th, thdot = self.coefficients(), x.sin(2), x[3]
-        force = u[0]
-        return c["-g"] * sin_th, force + c["m2 l"] * (thdot * thdot) * sin_th
+    def dynamics(self, x: Tensor, u: Tensor) -> Tensor:
+        l, g, m2l = self.l, self.g, self.pole_mass_length
+        _, xdot, _, thetadot = x.unbind(-1)
+        force = u[..., 0]
+        s, c = self.sin_cos(x)
+        # eq. 3.2, solved for the accelerations
+        xddot, thetaddot = self.solve(
+            c, l,
+            self.total_mass, m2l * c,
+            -g * s, force + m2l * (thetadot * thetadot) * s,
+        )
+        return torch.stack((xdot, xddot, thetadot, thetaddot), dim=-1)
 
-    def tip_of(self, x: Components) -> tuple[Tensor, Tensor]:
-        c = self.coefficients()
-        return x[0] + c["l"] * x.sin(2), c["-l"] * x.cos(2)
+    def tip(self, x: Tensor) -> Tensor:
+        s, c = self.sin_cos(x)
+        return torch.stack((x[..., 0] + self.l * s, -self.l * c), dim=-1)
 
-    def energy_of(self, x: Components) -> Tensor:
-        c, xdot, cos_th, thdot = self.coefficients(), x[1], x.cos(2), x[3]
-        # 2 x kinetic: m1 xdot^2 + m2 |(xdot + l cos th thdot, l sin th thdot)|^2, expanded
-        twice_kinetic = c["m1+m2"] * (xdot * xdot) + c["m2 l^2"] * (thdot * thdot)
-        twice_kinetic = torch.add(twice_kinetic, c["m2 l"] * cos_th * xdot * thdot, alpha=2)
-        potential = c["-m2 g l"] * cos_th
-        return torch.add(potential, twice_kinetic, alpha=0.5)
+    def energy(self, x: Tensor) -> Tensor:
+        m2l = self.pole_mass_length
+        _, xdot, _, thetadot = x.unbind(-1)
+        _, c = self.sin_cos(x)
+        # 1/2 m1 xdot^2 + 1/2 m2 |tip velocity|^2, tip velocity (xdot + l c thdot, l s thdot)
+        twice_kinetic = self.total_mass * xdot * xdot + self.pole_inertia * thetadot * thetadot
+        potential = -(m2l * self.g) * c  # m2 g times the tip height -l c
+        return torch.add(potential, twice_kinetic, alpha=0.5) + m2l * c * xdot * thetadot
 
     def actuated_velocity(self, x: Tensor) -> Tensor:
         return x[..., 1:2]
