@@ -47,12 +47,21 @@ def last_dim(name: str, tensor: torch.Tensor, size: int) -> torch.Tensor:
     return tensor
 
 
+def finite(name: str, tensor: torch.Tensor) -> torch.Tensor:
+    """Require every entry of ``tensor`` to be finite."""
+    if not bool(torch.isfinite(tensor).all()):
+        bad = (~torch.isfinite(tensor)).sum().item()
+        shown = tensor.tolist() if tensor.numel() <= 16 else f"<a tensor of shape {tuple(tensor.shape)}>"
+        raise ValueError(f"{name}={shown} is not accepted: it has {bad} non-finite entries; finite values are")
+    return tensor
+
+
 def bounds(name_min: str, u_min: torch.Tensor, name_max: str, u_max: torch.Tensor) -> None:
-    """Require ``u_min < u_max`` elementwise."""
-    if not bool(torch.all(u_min < u_max)):
+    """Require finite bounds with ``u_min < u_max`` elementwise."""
+    if not bool(torch.all(u_min < u_max)) or not bool(torch.isfinite(u_min).all() and torch.isfinite(u_max).all()):
         raise ValueError(
             f"{name_min}={u_min.tolist()} and {name_max}={u_max.tolist()} are not accepted: "
-            f"{name_min} < {name_max} is required in every component"
+            f"finite bounds with {name_min} < {name_max} in every component are required"
         )
 
 

@@ -197,6 +197,17 @@ def build_recording(cfg: DictConfig) -> dict[str, Any] | None:
     return {k: node[k] for k in ("best", "random", "max_points", "trail_steps", "plan", "send_every")}
 
 
+def _number_rows(key: str, node: Any) -> list[list[float]]:
+    """A matrix given as rows of finite numbers (integers taken as floats: ``[[4]]`` is ``[[4.0]]``)."""
+    rows = OmegaConf.to_container(node)
+    numbers = all(
+        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for row in rows for v in row
+    )
+    if not rows or not numbers:
+        raise _error(f"{key}={rows} is not accepted: rows of finite numbers are accepted")
+    return [[float(v) for v in row] for row in rows]
+
+
 def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
     """``N(0, std^2 I)`` or ``N(0, sigma)`` over the model's ``nu`` controls."""
     node = cfg.noise
@@ -204,7 +215,7 @@ def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
         _checks.one_of("name", node.name, ("gaussian",))
     with keyed("noise", node.keys(), {"noise sigma": "sigma", "noise std": "std"}):
         if node.sigma is not None:
-            rows = OmegaConf.to_container(node.sigma)
+            rows = _number_rows("noise.sigma", node.sigma)
             if len(rows) != model.nu or any(len(row) != model.nu for row in rows):
                 raise _error(
                     f"noise.sigma={rows} is not accepted: a {model.nu} x {model.nu} covariance (a row and a column "
@@ -213,7 +224,7 @@ def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
             sigma = torch.tensor(rows, dtype=model.dtype)
             return GaussianNoise(model.nu, sigma=sigma, dtype=model.dtype, device=model.device)
         if node.get("factor") is not None:
-            rows = OmegaConf.to_container(node.factor)
+            rows = _number_rows("noise.factor", node.factor)
             if len(rows) != model.nu or len({len(row) for row in rows}) != 1:
                 raise _error(
                     f"noise.factor={rows} is not accepted: a {model.nu} x m matrix (a row per control "
@@ -235,6 +246,8 @@ def build_sim(cfg: DictConfig, model: ControlAffineSystem) -> tuple[ControlAffin
         _checks.at_least("substeps", node.substeps, 1)
         _checks.at_least("episodes", node.episodes, 1)
         _checks.nonnegative("initial_state_std", node.initial_state_std)
+        if node.get("checkpoint_every") is not None:
+            _checks.positive("checkpoint_every", node.checkpoint_every)
         if node.duration < node.dt:
             raise ValueError(f"duration={node.duration} is not accepted: it must be >= sim.dt={node.dt}")
     if node.initial_state is None:
@@ -267,6 +280,69 @@ def build_sim(cfg: DictConfig, model: ControlAffineSystem) -> tuple[ControlAffin
     return plant, x0, kwargs
 
 
+# -- memory ---------------------------------------------------------------------------------------
+#: live values per sample and model step of one command, per state and control component: measured peaks of
+#: one command are about 6 (eager) and 13 (compiled) x (nx + nu) for the cart-pole, 9 for the 7-joint arm
+LIVE_VALUES_PER_COMPONENT = 16
+
+
+def available_memory(device: torch.device) -> tuple[int, str] | None:
+    """Bytes a new allocation may take on ``device`` and where the number comes from (None: unknown)."""
+    if device.type == "cuda":
+        return torch.cuda.mem_get_info(device)[0], "free GPU memory (torch.cuda.mem_get_info)"
+    found: tuple[int, str] | None = None
+    try:
+        import psutil
+
+        found = int(psutil.virtual_memory().available), "available memory (psutil)"
+    except ImportError:
+        try:
+            for line in open("/proc/meminfo"):
+                if line.startswith("MemAvailable:"):
+                    found = 1024 * int(line.split()[1]), "MemAvailable in /proc/meminfo"
+        except OSError:
+            pass
+    try:  # a cgroup (v2) limit below what the machine has free
+        limit = open("/sys/fs/cgroup/memory.max").read().strip()
+        if limit != "max":
+            left = int(limit) - int(open("/sys/fs/cgroup/memory.current").read())
+            if found is None or left < found[0]:
+                found = left, "the cgroup's memory.max less memory.current"
+    except (OSError, ValueError):
+        pass
+    return found
+
+
+def command_memory(cfg: DictConfig, model: ControlAffineSystem) -> int:
+    """Bytes one command's rollout keeps alive at its peak, estimated: K x horizon x substeps x episodes x the
+    dtype's size x :data:`LIVE_VALUES_PER_COMPONENT` x (nx + nu)."""
+    node = cfg.controller
+    steps = int(node.horizon) * int(node.get("substeps", 1))
+    live = LIVE_VALUES_PER_COMPONENT * (model.nx + model.nu)
+    size = torch.finfo(model.dtype).bits // 8
+    return int(node.num_samples) * steps * int(cfg.sim.episodes) * size * live
+
+
+def check_memory(cfg: DictConfig, model: ControlAffineSystem) -> None:
+    """Refuse a command that cannot fit in the memory left on the model's device, with the numbers."""
+    found = available_memory(model.device)
+    if found is None:
+        return
+    have, where = found
+    need = command_memory(cfg, model)
+    if need <= have:
+        return
+    node, gb = cfg.controller, 1e9
+    per_sample = need / int(node.num_samples)
+    raise _error(
+        f"controller.num_samples={node.num_samples} is not accepted: one command needs about {need / gb:.1f} GB "
+        f"(K={node.num_samples} x horizon {node.horizon} x substeps {node.get('substeps', 1)} x "
+        f"{cfg.sim.episodes} episode(s) x {torch.finfo(model.dtype).bits // 8} bytes x "
+        f"{LIVE_VALUES_PER_COMPONENT * (model.nx + model.nu)} live values) but {have / gb:.1f} GB is free ({where}); "
+        f"K <= {max(0, int(have // per_sample))} fits"
+    )
+
+
 def build_controller(cfg: DictConfig, model: ControlAffineSystem, cost: Cost, noise: GaussianNoise) -> MPPI:
     """MPPI from ``controller.*``; its ``control_dt`` must be the loop's period ``sim.dt``."""
     node = cfg.controller
@@ -294,6 +370,7 @@ def build(cfg: DictConfig) -> Built:
     cost = build_cost(cfg, model)
     noise = build_noise(cfg, model)
     plant, x0, sim = build_sim(cfg, model)
+    check_memory(cfg, model)
     controller = build_controller(cfg, model, cost, noise)
     recording = build_recording(cfg)
     return Built(model, plant, cost, noise, controller, x0, sim, cfg.system.name, recording)

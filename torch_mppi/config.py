@@ -62,6 +62,9 @@ def _system_schema(name: str, system: type[ControlAffineSystem]) -> type:
 
 
 SYSTEM_SCHEMAS = {name: _system_schema(name, cls) for name, cls in SYSTEMS.items()}
+for _schema in SYSTEM_SCHEMAS.values():  # importable by name, so that a composed config pickles
+    _schema.__module__, _schema.__qualname__ = __name__, _schema.__name__
+    globals()[_schema.__name__] = _schema
 
 
 @dataclass
@@ -122,8 +125,9 @@ class GaussianNoiseConfig:
 
     name: str = "gaussian"
     std: float | None = 3.0
-    sigma: list[list[float]] | None = None
-    factor: list[list[float]] | None = None  # Sigma = L L^T from L (nu x m), may be singular; replaces std
+    # rows of numbers (typed Any: OmegaConf refuses an integer inside a typed nested list; build takes 4 as 4.0)
+    sigma: list[list[Any]] | None = None
+    factor: list[list[Any]] | None = None  # Sigma = L L^T from L (nu x m), may be singular; replaces std
 
 
 @dataclass
@@ -175,6 +179,7 @@ class SimConfig:
     episodes: int = 1  # E episodes advanced together (E x K rollouts per step), each with its own noise
     initial_state_std: float = 0.0  # std of a Gaussian spread of the E initial states around initial_state
     mismatch: MismatchConfig = field(default_factory=MismatchConfig)
+    checkpoint_every: float | None = 1.0  # s of simulated time between writes of the episode so far (None: off)
 
 
 @dataclass

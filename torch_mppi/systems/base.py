@@ -214,8 +214,10 @@ class ControlAffineSystem:
         u_max_t = torch.as_tensor(u_max, dtype=dtype, device=device).expand(self.nu).clone()
         u_min_t = -u_max_t if u_min is None else torch.as_tensor(u_min, dtype=dtype, device=device).expand(self.nu)
         u_min_t = u_min_t.clone()
-        if not bool(torch.all(u_min_t < u_max_t)):
-            raise ValueError(f"u_min={u_min_t.tolist()} and u_max={u_max_t.tolist()}: u_min < u_max is required")
+        if not bool(torch.all(u_min_t < u_max_t)) or not bool(torch.isfinite(torch.cat((u_min_t, u_max_t))).all()):
+            raise ValueError(
+                f"u_min={u_min_t.tolist()} and u_max={u_max_t.tolist()}: finite bounds with u_min < u_max are required"
+            )
         self.u_min, self.u_max = u_min_t, u_max_t
 
     # -- parameters -------------------------------------------------------------------------------
