@@ -24,7 +24,7 @@ from torch import Tensor
 
 import torch_mppi
 from torch_mppi.controllers.base import Diagnostics, SamplingController
-from torch_mppi.sim import Episode
+from torch_mppi.sim import Episode, Steps
 
 PACKAGES = (
     "torch", "numpy", "hydra-core", "omegaconf", "hydra-joblib-launcher", "hydra-submitit-launcher",
@@ -153,8 +153,9 @@ class Tape:
 
     def __init__(self, x0: Tensor, dt: float) -> None:
         self.dt = dt
-        self.states, self.commands, self.costs, self.times = [x0], [], [], []
-        self.diagnostics: dict[str, list[Tensor]] = {}
+        self.states, self.commands, self.costs, self.times = Steps(), Steps(), Steps(), []
+        self.states.append(x0)
+        self.diagnostics: dict[str, Steps] = {}
 
     def __call__(self, step: int, x: Tensor, u: Tensor, info: Diagnostics, controller: SamplingController) -> None:
         self.states.append(x)
@@ -163,7 +164,7 @@ class Tape:
         self.times.append(info.wall_time)
         for name, value in info.as_dict().items():
             if name != "wall_time":
-                self.diagnostics.setdefault(name, []).append(torch.as_tensor(value))
+                self.diagnostics.setdefault(name, Steps()).append(torch.as_tensor(value))
 
     @property
     def steps(self) -> int:
@@ -174,14 +175,14 @@ class Tape:
         n = self.steps
         arrays = {
             "time": torch.arange(n + 1, dtype=torch.float64) * self.dt,
-            "states": torch.stack(self.states, dim=-2),
+            "states": self.states.stack(dim=-2),
             "compute_time": torch.tensor(self.times, dtype=torch.float64),
             "dt": torch.tensor(self.dt),
         }
         if n:
-            arrays["commands"] = torch.stack(self.commands, dim=-2)
-            arrays["costs"] = torch.stack(self.costs, dim=-1)
-            arrays.update({f"diag_{k}": torch.stack(v, dim=-1) for k, v in self.diagnostics.items()})
+            arrays["commands"] = self.commands.stack(dim=-2)
+            arrays["costs"] = self.costs.stack(dim=-1)
+            arrays.update({f"diag_{k}": v.stack(dim=-1) for k, v in self.diagnostics.items()})
         return {k: v.detach().cpu().numpy() for k, v in arrays.items()}
 
 

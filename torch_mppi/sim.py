@@ -48,6 +48,32 @@ class Episode:
     compile_seconds: float = 0.0
 
 
+class Steps:
+    """Per-step tensors of one shape, kept as a few stacked chunks instead of one small tensor per step.
+
+    A long episode's arrays then take the memory of their values (a 0-d tensor object costs about 500 bytes
+    beside its 4), and what a step's tensor may hold alive (a view into a command's buffers) is freed.
+    """
+
+    def __init__(self, chunk: int = 1024) -> None:
+        self.chunk, self.chunks, self.pending, self.count = chunk, [], [], 0
+
+    def append(self, value: Tensor) -> None:
+        self.pending.append(value.detach())
+        self.count += 1
+        if len(self.pending) >= self.chunk:
+            self.chunks.append(torch.stack(self.pending))
+            self.pending = []
+
+    def __len__(self) -> int:
+        return self.count
+
+    def stack(self, dim: int = 0) -> Tensor:
+        """Every step stacked along ``dim`` (as ``torch.stack(steps, dim)`` would)."""
+        parts = [*self.chunks, torch.stack(self.pending)] if self.pending else self.chunks
+        return torch.cat(parts).movedim(0, dim)
+
+
 def mismatched(
     system: ControlAffineSystem,
     relative: float,
@@ -60,10 +86,16 @@ def mismatched(
 
     A mass carries the parameters of its ``system.mass_groups`` entry along (a 10% heavier acrobot link also
     has a 10% larger inertia). ``mode="fixed"``: each named parameter is multiplied by ``1 + relative``.
-    ``mode="uniform"``: by ``1 + relative * U(-1, 1)``, drawn for each name and each episode of ``batch_shape``.
+    ``mode="uniform"``: by ``1 + relative * U(-1, 1)``, drawn for each name and each episode of ``batch_shape``;
+    there ``relative`` must be in [0, 1), so that every factor is positive.
     """
     _checks.nonnegative("relative", relative)
     _checks.one_of("mode", mode, ("fixed", "uniform"))
+    if mode == "uniform" and relative >= 1:  # 1 + relative * U(-1, 1) would reach 0 or below
+        raise ValueError(
+            f"relative={relative!r} is not accepted with mode='uniform': it must be in [0, 1) (a factor "
+            "1 + relative U(-1, 1) <= 0 would make a mass or a length non-positive)"
+        )
     names = list(system.mass_groups) if names is None else list(names)
     replaced = {}
     for name in names:
@@ -151,15 +183,16 @@ def simulate(
     _checks.nonnegative("control_noise_std", control_noise_std)
     _checks.nonnegative("process_noise_std", process_noise_std)
     _checks.at_least("substeps", substeps, 1)
-    _checks.last_dim("x0", x0, plant.nx)
+    _checks.finite("x0", _checks.last_dim("x0", x0, plant.nx))
     steps = int(round(duration / dt))
     if steps < 1:
         raise ValueError(f"duration={duration} is not accepted: it must be at least one control period dt={dt}")
     gen = torch.Generator(device=x0.device).manual_seed(seed)
     controller.reset(tuple(x0.shape[:-1]))
     x = x0.to(dtype=controller.model.dtype)
-    states, commands, applied, costs, times = [x], [], [], [], []
-    diags: dict[str, list[Tensor]] = {}
+    states, commands, applied, costs, times = Steps(), Steps(), Steps(), Steps(), []
+    states.append(x)
+    diags: dict[str, Steps] = {}
     h = dt / substeps
     vel = list(plant.velocity_index)
     wiener = None
@@ -194,7 +227,7 @@ def simulate(
         times.append(info.wall_time - compiling)
         for name, value in info.as_dict().items():
             if name != "wall_time":
-                diags.setdefault(name, []).append(torch.as_tensor(value))
+                diags.setdefault(name, Steps()).append(torch.as_tensor(value))
         x = x_next
         states.append(x)
         for observer in observers:
@@ -203,11 +236,11 @@ def simulate(
             progress(k + 1, steps)
     return Episode(
         time=torch.arange(steps + 1, dtype=torch.float64) * dt,
-        states=torch.stack(states, dim=-2),
-        commands=torch.stack(commands, dim=-2),
-        applied=torch.stack(applied, dim=-2),
-        costs=torch.stack(costs, dim=-1),
-        diagnostics={n: torch.stack(v, dim=-1) for n, v in diags.items()},
+        states=states.stack(dim=-2),
+        commands=commands.stack(dim=-2),
+        applied=applied.stack(dim=-2),
+        costs=costs.stack(dim=-1),
+        diagnostics={n: v.stack(dim=-1) for n, v in diags.items()},
         compute_time=torch.tensor(times, dtype=torch.float64),
         dt=dt,
         kept_plan_count=controller.kept_plan_count,
