@@ -74,7 +74,7 @@ def test_an_interrupted_run_keeps_its_recording(tmp_path):
 
     with pytest.raises(KeyboardInterrupt):
         run(compose_cfg("recording.send_every=4", *TINY), tmp_path, observers=[interrupt])
-    assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "error"
+    assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "interrupted"
     steps, _ = rows(tmp_path / "recording.rrd")
     assert steps["/world/rollouts"] == list(range(7)) and steps["/series/cost/running"] == list(range(7))
 

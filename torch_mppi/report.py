@@ -3,7 +3,10 @@
 Reads every job folder of a Hydra multirun (``.hydra/overrides.yaml`` and ``metrics.json``) into one table,
 written as ``report.csv`` and ``report.md``, and plots the success rate and the cost against each swept
 parameter (``report_<key>.png``). A job without ``metrics.json`` (it died) or with an error recorded in it is
-listed as failed; the plots use the finished jobs and say how many failed at each value.
+listed as failed; one whose ``metrics.json`` still says ``running`` but whose process is gone (killed outright:
+its data is the last checkpoint's) as incomplete, and one stopped by SIGINT or SIGTERM as interrupted. The
+plots use the finished jobs and say how many did not finish at each value. A single run's folder is read as
+a sweep of one job.
 """
 
 from __future__ import annotations
@@ -12,7 +15,9 @@ import argparse
 import csv
 import json
 import math
+import os
 import re
+import socket
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -55,8 +60,28 @@ def find_jobs(sweep_dir: Path) -> list[Path]:
     """Job folders under ``sweep_dir``: those holding ``.hydra/overrides.yaml`` or ``metrics.json``."""
     found = {p.parent.parent for p in sweep_dir.rglob(".hydra/overrides.yaml")}
     found |= {p.parent for p in sweep_dir.rglob("metrics.json")}
-    found = {p for p in found if ".submitit" not in p.parts and p != sweep_dir}
+    found = {p for p in found if ".submitit" not in p.parts}
+    if found != {sweep_dir}:  # a sweep's folder holds its jobs; a single run's folder is its own job
+        found.discard(sweep_dir)
     return sorted(found, key=lambda p: _job_order(p.relative_to(sweep_dir)))
+
+
+def _still_running(job: Path, metrics: dict[str, Any]) -> bool:
+    """Whether the process of a run marked ``running`` is alive (same host, same pid)."""
+    try:
+        host = json.loads((job / "manifest.json").read_text()).get("host")
+    except (OSError, json.JSONDecodeError):
+        return False
+    pid = metrics.get("pid")
+    if host != socket.gethostname() or not isinstance(pid, int):
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def load_job(sweep_dir: Path, job: Path) -> dict[str, Any]:
@@ -75,10 +100,19 @@ def load_job(sweep_dir: Path, job: Path) -> dict[str, Any]:
         row["error"] = "no metrics.json (the job died before writing it)"
     row["overrides"] = parse_overrides(overrides) or metrics.get("overrides", {})
     if metrics:
-        if metrics.get("status") == "ok" and not metrics.get("error"):
+        status = metrics.get("status")
+        if status == "ok" and not metrics.get("error"):
             row["status"] = "ok"
+        elif status == "running":
+            alive = _still_running(job, metrics)
+            row["status"] = "running" if alive else "incomplete"
+            steps, total = metrics.get("steps", 0), metrics.get("steps_total")
+            where = f"{steps} of {total} steps" if total else "no steps"
+            row["error"] = (f"still running ({where} so far)" if alive else
+                            f"did not finish (its process was killed); data up to the last checkpoint, {where}")
         else:
-            row["error"] = metrics.get("error") or f"status {metrics.get('status')!r}"
+            row["status"] = "interrupted" if status == "interrupted" else "failed"
+            row["error"] = metrics.get("error") or f"status {status!r}"
     row.update({name: metrics.get(name) for name in METRICS})
     return row
 
@@ -120,10 +154,15 @@ def write_tables(rows: list[dict[str, Any]], keys: list[str], out: Path) -> tupl
         lines.append("| " + " | ".join(cells) + " |")
     failed = [row for row in rows if row["status"] != "ok"]
     ok = len(rows) - len(failed)
+    counts = "".join(f", {n} {status}" for status in ("incomplete", "interrupted", "running")
+                     if (n := sum(row["status"] == status for row in rows)))  # fmt: skip
     lines += ["", f"{len(rows)} jobs: {ok} finished, {sum(bool(r['success']) for r in rows)} succeeded, "
-              f"{len(failed)} failed."]  # fmt: skip
+              f"{sum(row['status'] == 'failed' for row in rows)} failed{counts}."]  # fmt: skip
     if failed:
-        lines += ["", "Failed jobs:", *[f"- {row['job']}: {row['error']}" for row in failed]]
+        lines += ["", "Jobs that did not finish:"]
+        for row in failed:
+            status = "" if row["status"] == "failed" else f" ({row['status']})"
+            lines.append(f"- {row['job']}{status}: {row['error']}")
     md_path.write_text("\n".join(lines) + "\n")
     return csv_path, md_path
 

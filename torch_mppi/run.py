@@ -9,6 +9,8 @@ function of a config and a folder, so that tests and scripts can call it after `
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -23,8 +25,9 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 from tqdm import tqdm
 
-from torch_mppi import outputs
+from torch_mppi import checkpoint, outputs
 from torch_mppi.build import Built, ConfigError, build
+from torch_mppi.jobs import run_in_child
 from torch_mppi.metrics import aggregate, evaluate, evaluate_reach
 from torch_mppi.report import parse_overrides, swept_keys
 from torch_mppi.sim import Observer, simulate
@@ -102,11 +105,12 @@ def run(
         "overrides": given,
         "swept": {k: v for k, v in given.items() if k in set(swept)},
         "override_dirname": ",".join(overrides) if override_dirname is None else override_dirname,
+        "pid": os.getpid(),  # with manifest.json's host: whether a run marked running still is
     }
     manifest = outputs.manifest(cfg.sim.seed, str(cfg.device), str(cfg.dtype))
     outputs.write_json(out / "manifest.json", manifest)
     try:
-        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        checkpoint.write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
         built = build(cfg)
     except ConfigError as err:
         _fail(out, manifest, metrics, "config_error", str(err))
@@ -114,28 +118,38 @@ def run(
     except OmegaConfBaseException as err:  # e.g. an interpolation that does not resolve
         _fail(out, manifest, metrics, "config_error", "config error: " + " ".join(str(err).split()))
         raise ConfigError(metrics["error"]) from err
-    except Exception as err:  # a bug, not a bad value: keep the traceback
-        _fail(out, manifest, metrics, "error", f"{type(err).__name__}: {err}")
+    except BaseException as err:  # a bug, not a bad value (keep the traceback), or Ctrl-C / SIGTERM
+        _fail(out, manifest, metrics, checkpoint.stop_status(err), f"{type(err).__name__}: {err}")
         raise
     manifest["controller_seed"] = cfg.controller.seed
     steps = int(round(built.sim["duration"] / built.sim["dt"]))
     tape = outputs.Tape(built.x0, built.sim["dt"])
-    watchers = [tape, *make_observers(cfg, out, built), *observers]
+    recorders = make_observers(cfg, out, built)
+    watchers = [tape, *recorders, *observers]
+    every = checkpoint.checkpoint_steps(cfg.sim.get("checkpoint_every"), built.sim["dt"])
+    if every is not None:  # the episode so far, every sim.checkpoint_every simulated seconds
+        watchers.append(checkpoint.Checkpoint(out, tape, metrics, every, steps, flush=recorders))
+    watchers += checkpoint.faults(overrides)  # TORCH_MPPI_FAULT: a testing aid, unset normally
+    watchers.append(checkpoint.at_step_end)  # SIGINT / SIGTERM during a step: stop once every observer saw it
     bar = tqdm(total=steps, desc=built.name, unit="step", disable=not cfg.progress, file=sys.stderr, mininterval=0.5)
     started = time.perf_counter()
     try:
-        episode = simulate(
-            built.controller, built.plant, built.x0, **built.sim, observers=watchers, progress=lambda k, n: bar.update()
-        )
-    except BaseException as err:  # keep what was recorded, even on Ctrl-C
-        bar.close()
-        try:
-            _close(watchers)
-        except Exception:  # the run's own error is the one to report
-            pass
-        outputs.save_npz(out / "episode.npz", tape.arrays())
-        metrics.update(steps=tape.steps, steps_total=steps)
-        _fail(out, manifest, metrics, "error", f"{type(err).__name__}: {err}")
+        with checkpoint.whole_steps():  # after it, a signal waits for the files (checkpoint.release below)
+            episode = simulate(
+                built.controller, built.plant, built.x0, **built.sim, observers=watchers,
+                progress=lambda k, n: bar.update(),
+            )  # fmt: skip
+    except BaseException as err:  # keep what was recorded, even on Ctrl-C or SIGTERM (status interrupted)
+        with checkpoint.deferred():  # a second signal waits for the files
+            bar.close()
+            try:
+                _close(watchers)
+            except Exception:  # the run's own error is the one to report
+                pass
+            outputs.save_npz(out / "episode.npz", tape.arrays())
+            metrics.update(steps=tape.steps, steps_total=steps)
+            metrics.pop("checkpoint_time", None)
+            _fail(out, manifest, metrics, checkpoint.stop_status(err), f"{type(err).__name__}: {err}")
         raise
     bar.close()
     _close(watchers)
@@ -158,11 +172,13 @@ def run(
         max_tip_height=float(built.model.tip_height(episode.states).max()),
         upright_tip_height=built.model.max_tip_height,
     )
+    metrics.pop("checkpoint_time", None)
     metrics["summary"] = outputs.summary(built.name, metrics)
     outputs.save_npz(out / "episode.npz", outputs.episode_arrays(episode))
     outputs.write_json(out / "metrics.json", metrics)
     manifest.update(end_time=outputs.now(), status="ok", torch_threads=torch.get_num_threads())
     outputs.write_json(out / "manifest.json", manifest)
+    checkpoint.release()
     return metrics
 
 
@@ -173,13 +189,23 @@ def main(cfg: DictConfig) -> float | None:
     multirun = hc.mode == RunMode.MULTIRUN
     swept = swept_keys(Path(hc.sweep.dir)) if multirun else []
     overrides = OmegaConf.to_container(hc.overrides.task, resolve=False)  # "a=${b}" stays as typed
+    # a multirun job runs in a child process: a job killed by a signal fails alone (torch_mppi.jobs)
+    runner = run_in_child if multirun else run
     try:
-        metrics = run(cfg, hc.runtime.output_dir, overrides, swept, override_dirname=hc.job.override_dirname)
+        with checkpoint.stop_signals():
+            metrics = runner(cfg, hc.runtime.output_dir, overrides, swept, override_dirname=hc.job.override_dirname)
     except ConfigError as err:
         print(err, file=sys.stderr)
         if multirun:
             raise  # Hydra records this job as failed and goes on with the others
         sys.exit(2)
+    except KeyboardInterrupt as err:  # SIGINT or SIGTERM: the files are finished (status interrupted)
+        signum = int(getattr(err, "signum", signal.SIGINT))
+        print(f"{signal.Signals(signum).name}: stopped; the run's files in {hc.runtime.output_dir} are complete "
+              "up to the last step (status interrupted)", file=sys.stderr)  # fmt: skip
+        if multirun:
+            raise  # the sweep stops
+        sys.exit(128 + signum)
     print(metrics["summary"])
     return metrics.get("cost")
 
