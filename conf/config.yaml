@@ -24,7 +24,7 @@ recording:       # the Rerun recording, recording.rrd in the run's folder (pytho
   max_points: 8  # points per drawn tip path at most (subsampled in time)
   trail_steps: 300   # steps of the tip's trail
   plan: mean     # mean (weighted mean of the sampled trajectories, free) | rollout (the updated plan through the model)
-  send_every: 25 # steps buffered before they are written to the file
+  send_every: 100 # steps buffered before they are written to the file (fewer writes: a smaller index in memory)
 
 hydra:
   help:

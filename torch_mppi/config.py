@@ -116,7 +116,7 @@ class RecordingConfig:
     max_points: int = 8  # points per drawn tip path at most
     trail_steps: int = 300  # steps of the tip's trail
     plan: str = "mean"  # mean | rollout: how the updated plan's path is drawn
-    send_every: int = 25  # steps buffered before they are written
+    send_every: int = 100  # steps buffered before they are written (each write adds to the file's in-memory index)
 
 
 @dataclass

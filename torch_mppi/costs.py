@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 import torch
 from torch import Tensor
 
-from torch_mppi._checks import one_of
+from torch_mppi._checks import nonnegative, one_of, positive
 from torch_mppi.lqr import upright_lqr_value
 from torch_mppi.systems.base import Components, ControlAffineSystem, broadcast_shapes, constant, pair_forms
 
@@ -352,6 +352,10 @@ def swingup_cost(
     velocities) and ``R = lqr_r I``. The energy term pumps the swing, the capped LQR value steers the arrival
     into the basin of the balancing controller.
     """
+    for name, value in (("energy", energy), ("tip", tip), ("control", control)):
+        nonnegative(name, value)
+    positive("lqr_r", lqr_r)
+    positive("cap", cap)
     if lqr_q is None:
         lqr_q = [1.0 if i in system.velocity_index else 10.0 for i in range(system.nx)]
     Q = torch.diag(torch.tensor(lqr_q, dtype=torch.float64))

@@ -13,6 +13,7 @@ import platform
 import socket
 import subprocess
 import sys
+from array import array
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
@@ -153,7 +154,7 @@ class Tape:
 
     def __init__(self, x0: Tensor, dt: float) -> None:
         self.dt = dt
-        self.states, self.commands, self.costs, self.times = Steps(), Steps(), Steps(), []
+        self.states, self.commands, self.costs, self.times = Steps(), Steps(), Steps(), array("d")
         self.states.append(x0)
         self.diagnostics: dict[str, Steps] = {}
 

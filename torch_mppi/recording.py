@@ -99,7 +99,10 @@ class Recorder:
             perturbations), or ``"rollout"``, the updated plan rolled out through the model from x_k (exact;
             one more model rollout per step, about 40% of an acrobot step on this machine).
         send_every: steps buffered before they are sent to the file as columns (one call per entity);
-            :meth:`flush` and :meth:`close` send the rest.
+            :meth:`flush` and :meth:`close` send the rest. Each send adds a chunk per entity to the file, and
+            Rerun's file sink keeps an index entry per chunk in memory until it writes the footer on
+            :meth:`close` (about 1 kB a chunk, measured): sending every 100 steps keeps that to about 16 kB
+            per 100 steps.
         recording_id: the Rerun recording id (default: a fresh uuid).
         seed: of the random subset of rollouts.
 
@@ -119,7 +122,7 @@ class Recorder:
         trail_steps: int = 300,
         target: Sequence[float] | None = None,
         plan: str = "mean",
-        send_every: int = 25,
+        send_every: int = 100,
         recording_id: str | None = None,
         seed: int = 0,
     ) -> None:

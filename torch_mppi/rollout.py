@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from torch_mppi import _checks
 from torch_mppi.costs import Cost, Value
 from torch_mppi.integrators import INTEGRATORS, STEPS, Integrator, Step, get_step
 from torch_mppi.systems.base import Components, ControlAffineSystem
@@ -108,6 +109,10 @@ def rollout(
     is added after each step (the ``B(x) dw`` term, already scaled). Samples whose state or cost are not
     finite get ``S = +inf``.
     """
+    _checks.last_dim("x0", x0, system.nx)
+    _checks.last_dim("controls", controls, system.nu)
+    if controls.ndim < 2:
+        raise ValueError(f"controls has shape {tuple(controls.shape)}: shape (..., K, T, {system.nu}) is accepted")
     step_of = as_step(step)
     batch = controls.shape[:-2]
     x = Components(c.unsqueeze(-1).expand(batch) for c in x0.unbind(-1))

@@ -8,6 +8,7 @@ model (:func:`mismatched`), and optional process noise; it is integrated with RK
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -55,7 +56,7 @@ class Steps:
     beside its 4), and what a step's tensor may hold alive (a view into a command's buffers) is freed.
     """
 
-    def __init__(self, chunk: int = 1024) -> None:
+    def __init__(self, chunk: int = 256) -> None:
         self.chunk, self.chunks, self.pending, self.count = chunk, [], [], 0
 
     def append(self, value: Tensor) -> None:
@@ -190,7 +191,7 @@ def simulate(
     gen = torch.Generator(device=x0.device).manual_seed(seed)
     controller.reset(tuple(x0.shape[:-1]))
     x = x0.to(dtype=controller.model.dtype)
-    states, commands, applied, costs, times = Steps(), Steps(), Steps(), Steps(), []
+    states, commands, applied, costs, times = Steps(), Steps(), Steps(), Steps(), array("d")
     states.append(x)
     diags: dict[str, Steps] = {}
     h = dt / substeps

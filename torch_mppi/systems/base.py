@@ -257,15 +257,24 @@ class ControlAffineSystem:
         return self.u_max.device
 
     def replace(self, **params: float | Tensor) -> ControlAffineSystem:
-        """A copy with some physical parameters replaced (tensors may carry batch dimensions)."""
+        """A copy with some physical parameters replaced (tensors may carry batch dimensions; numbers are checked
+        as the constructor checks them, tensors are not: they may be traced)."""
         unknown = set(params) - set(self.defaults)
         if unknown:
             raise ValueError(f"unknown parameter(s) {sorted(unknown)}: accepted are {sorted(self.defaults)}")
         new = copy.copy(self)
         new.params = dict(self.params)
         for name, value in params.items():
+            if isinstance(value, int | float):  # a number is checked; a tensor (maybe traced) is taken as it is
+                self._check_number(name, value)
             new.params[name] = torch.as_tensor(value, dtype=self.dtype, device=self.device)
         return new
+
+    def _check_number(self, name: str, value: float) -> None:
+        zero_ok = name in self.may_be_zero
+        if not math.isfinite(value) or (value < 0 if zero_ok else value <= 0):
+            accepted = ">= 0" if zero_ok else "> 0"
+            raise ValueError(f"{type(self).__name__} parameter {name}={value!r}: a finite value {accepted} is accepted")
 
     def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> ControlAffineSystem:
         """A copy with every tensor moved to ``device`` / cast to ``dtype``."""
