@@ -216,7 +216,8 @@ class ControlAffineSystem:
         u_min_t = u_min_t.clone()
         if not bool(torch.all(u_min_t < u_max_t)) or not bool(torch.isfinite(torch.cat((u_min_t, u_max_t))).all()):
             raise ValueError(
-                f"u_min={u_min_t.tolist()} and u_max={u_max_t.tolist()}: finite bounds with u_min < u_max are required"
+                f"u_min={u_min_t.tolist()} and u_max={u_max_t.tolist()} are not accepted: finite bounds with "
+                "u_min < u_max are required"
             )
         self.u_min, self.u_max = u_min_t, u_max_t
 
