@@ -1,13 +1,18 @@
 """A soak: one long cart-pole episode through the app's own run (K = 256, compiled), with the recording off
 and on, each in a fresh process; resident memory and the recording's size every 10,000 control steps.
 
-    python experiments/soak.py [--steps 100000] [--every 10000] [--samples 256] [--threads 1] [--out outputs/soak]
+    python experiments/soak.py [--steps 100000] [--every 10000] [--samples 256] [--threads 1]
+                               [--checkpoint-every 1.0] [--out outputs/soak]
 
 Prints a Markdown table (also written to ``OUT/soak.md``) and two checks: the growth of resident memory after
-the first ``every`` steps (the target is below 5%), and the recording's bytes per step in each block (linear
-in steps when they stay the same). Checkpoints are written every ``every`` steps (``sim.checkpoint_every``),
-so the episode's data on disk grows with the run as well. A line per measurement goes to stdout as it is made,
-so a soak cut short still shows what it reached.
+the first ``every`` steps while the episode runs (the target is below 5%; the last row, taken after the run
+returned, also holds the finished episode's arrays), and the recording's bytes per step in each block (linear
+in steps when they stay the same). Resident memory is read twice at each point: as it is, and right after
+giving the heap's free memory back to the system (glibc's ``malloc_trim``, which the run's checkpoints also
+do, at most every 10 s): the difference is memory already freed that the allocator still holds.
+
+The run is the app's, with its checkpoints (``sim.checkpoint_every``, 1 s of simulated time by default). A
+line per measurement goes to stdout as it is made, so a soak cut short still shows what it reached.
 """
 
 from __future__ import annotations
@@ -38,13 +43,14 @@ def child(args: argparse.Namespace) -> None:
     """One episode of ``args.steps`` steps in this process; a JSON line per ``args.every`` steps."""
     from hydra import compose, initialize_config_dir
 
+    from torch_mppi.checkpoint import release_memory
     from torch_mppi.run import CONF_DIR, run
 
     dt = 0.01
     out = Path(args.out) / f"recording_{args.recording}"
     overrides = [
         "system=cartpole", f"controller.num_samples={args.samples}", "controller.compile=true",
-        f"sim.duration={args.steps * dt}", f"sim.checkpoint_every={args.every * dt}", "progress=false",
+        f"sim.duration={args.steps * dt}", f"sim.checkpoint_every={args.checkpoint_every}", "progress=false",
         f"recording.enabled={'true' if args.recording == 'on' else 'false'}", f"threads={args.threads}",
     ]  # fmt: skip
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -52,18 +58,24 @@ def child(args: argparse.Namespace) -> None:
     started = time.perf_counter()
 
     def probe(step: int, *_) -> None:
-        # at step k (k a multiple of every): k steps done, and the checkpoint after step k - 1 flushed the recording
-        if step % args.every == 0 and step > 0:
+        if step % args.every == 0 and step > 0:  # k steps done
             rrd = out / "recording.rrd"
             row = {"steps": step, "rss": rss_bytes(), "rrd": rrd.stat().st_size if rrd.is_file() else None,
                    "wall": time.perf_counter() - started}  # fmt: skip
+            release_memory(every_seconds=0.0)
+            row["trimmed"] = rss_bytes()
             print(json.dumps(row), flush=True)
 
     metrics = run(cfg, out, overrides=overrides, observers=[probe])
     rrd = out / "recording.rrd"
-    end = {"steps": metrics["steps"], "rss": rss_bytes(), "rrd": rrd.stat().st_size if rrd.is_file() else None,
-           "wall": time.perf_counter() - started, "end": True, "compile_seconds": metrics["compile_seconds"],
-           "compute_ms_p50": metrics["compute_ms_p50"], "success": metrics["success"]}  # fmt: skip
+    rss = rss_bytes()
+    release_memory(every_seconds=0.0)
+    end = {
+        "steps": metrics["steps"], "rss": rss, "trimmed": rss_bytes(), "end": True,
+        "rrd": rrd.stat().st_size if rrd.is_file() else None, "wall": time.perf_counter() - started,
+        "compile_seconds": metrics["compile_seconds"], "compute_ms_p50": metrics["compute_ms_p50"],
+        "success": metrics["success"],
+    }  # fmt: skip
     print(json.dumps(end), flush=True)
 
 
@@ -73,28 +85,32 @@ def table(results: dict[str, list[dict]], every: int) -> str:
     off, on = results.get("off", []), results.get("on", [])
     steps = sorted({r["steps"] for rows in results.values() for r in rows})
     by = {mode: {r["steps"]: r for r in rows} for mode, rows in results.items()}
-    lines = ["| steps | RSS, recording off (MB) | RSS, recording on (MB) | recording.rrd (MB) | bytes/step in block |",
-             "|---:|---:|---:|---:|---:|"]  # fmt: skip
+    lines = ["| steps | RSS, recording off (MB) | same, trimmed | RSS, recording on (MB) | same, trimmed | "
+             "recording.rrd (MB) | bytes/step in block |", "|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
     last_rrd, last_step = 0, 0
     for n in steps:
         a, b = by.get("off", {}).get(n), by.get("on", {}).get(n)
+        after = (a or b or {}).get("end")
         rrd = b["rrd"] if b and b["rrd"] is not None else None
         per = f"{(rrd - last_rrd) / (n - last_step):.0f}" if rrd is not None and n > last_step else ""
         if rrd is not None:
             last_rrd, last_step = rrd, n
-        cells = [f"{n:,}", f"{a['rss'] / mb:.0f}" if a else "", f"{b['rss'] / mb:.0f}" if b else "",
+        cells = [f"{n:,}" + (" (after the run)" if after else ""),
+                 f"{a['rss'] / mb:.0f}" if a else "", f"{a['trimmed'] / mb:.0f}" if a else "",
+                 f"{b['rss'] / mb:.0f}" if b else "", f"{b['trimmed'] / mb:.0f}" if b else "",
                  f"{rrd / mb:.1f}" if rrd is not None else "", per]  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     for mode, rows in (("off", off), ("on", on)):
-        first = next((r for r in rows if r["steps"] >= every), None)
-        if first is None or len(rows) < 2:
+        during = [r for r in rows if not r.get("end") and r["steps"] >= every]
+        if len(during) < 2:
             continue
-        peak = max(r["rss"] for r in rows if r["steps"] >= every)
-        growth = (peak - first["rss"]) / first["rss"]
-        end = rows[-1]
-        lines.append(f"- recording {mode}: resident memory after {first['steps']:,} steps {first['rss'] / mb:.0f} MB, "
-                     f"highest after that {peak / mb:.0f} MB (growth {100 * growth:.1f}%); {end['steps']:,} steps "
+        first, end = during[0], rows[-1]
+        growth = {key: (max(r[key] for r in during) - first[key]) / first[key] for key in ("rss", "trimmed")}
+        lines.append(f"- recording {mode}: resident memory after {first['steps']:,} steps {first['rss'] / mb:.0f} MB "
+                     f"({first['trimmed'] / mb:.0f} MB trimmed), highest while running after that: growth "
+                     f"{100 * growth['rss']:.1f}% ({100 * growth['trimmed']:.1f}% trimmed); "
+                     f"{end['rss'] / mb:.0f} MB after the run; {end['steps']:,} steps "
                      f"in {end['wall']:.0f} s" + (f" (compiling {end['compile_seconds']:.0f} s, "
                      f"median command {end['compute_ms_p50']:.2f} ms)" if end.get("end") else ""))  # fmt: skip
     return "\n".join(lines) + "\n"
@@ -106,6 +122,7 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=10_000)
     parser.add_argument("--samples", type=int, default=256)
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1: steady on a shared machine)")
+    parser.add_argument("--checkpoint-every", type=float, default=1.0, help="sim.checkpoint_every (s)")
     parser.add_argument("--out", default="outputs/soak")
     parser.add_argument("--modes", default="off,on", help="recording off, on or both (off,on)")
     parser.add_argument("--recording", default=None, help=argparse.SUPPRESS)  # the child's mode
@@ -117,7 +134,8 @@ def main() -> None:
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     for mode in args.modes.split(","):
         cmd = [sys.executable, __file__, "--recording", mode, "--steps", str(args.steps), "--every", str(args.every),
-               "--samples", str(args.samples), "--threads", str(args.threads), "--out", args.out]  # fmt: skip
+               "--samples", str(args.samples), "--threads", str(args.threads), "--checkpoint-every",
+               str(args.checkpoint_every), "--out", args.out]  # fmt: skip
         rows = results.setdefault(mode, [])
         with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env) as proc:
             for line in proc.stdout:

@@ -16,14 +16,18 @@
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
+import sys
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from torch import Tensor
 
 from torch_mppi import outputs
@@ -152,7 +156,7 @@ class Checkpoint:
 
     Args:
         folder: the run's folder.
-        tape: the :class:`torch_mppi.outputs.Tape` that keeps every step (an earlier observer of the loop).
+        arrays: the arrays of ``episode.npz`` so far (:func:`torch_mppi.outputs.episode_so_far`).
         metrics: what ``metrics.json`` holds while the run goes (``status`` is ``running``); each checkpoint
             adds ``steps`` (reached), ``steps_total`` and ``checkpoint_time`` (simulated seconds).
         every: control steps between checkpoints.
@@ -161,12 +165,12 @@ class Checkpoint:
     """
 
     def __init__(
-        self, folder: Path, tape: outputs.Tape, metrics: dict[str, Any], every: int, total: int,
-        flush: Sequence[object] = (),
+        self, folder: Path, arrays: Callable[[], dict[str, np.ndarray]], metrics: dict[str, Any], every: int,
+        total: int, flush: Sequence[object] = (),
     ) -> None:  # fmt: skip
         if every < 1:
             raise ValueError(f"every={every} is not accepted: it must be an integer >= 1")
-        self.folder, self.tape, self.metrics, self.every, self.total = Path(folder), tape, metrics, every, total
+        self.folder, self.arrays, self.metrics, self.every, self.total = Path(folder), arrays, metrics, every, total
         self.flush = [f for f in flush if callable(getattr(f, "flush", None))]
         self.written = 0  # steps in the last checkpoint
 
@@ -178,12 +182,34 @@ class Checkpoint:
         """Flush the recorders, then write ``episode.npz`` and ``metrics.json`` of the steps so far."""
         for observer in self.flush:
             observer.flush()
-        steps = self.tape.steps
+        arrays = self.arrays()
+        steps = len(arrays["compute_time"])
         with deferred():  # the two files of one checkpoint agree
-            outputs.save_npz(self.folder / "episode.npz", self.tape.arrays())
-            self.metrics.update(steps=steps, steps_total=self.total, checkpoint_time=steps * self.tape.dt)
+            # uncompressed: a long run's checkpoint takes milliseconds (compressing 100k steps takes 0.3 s)
+            outputs.save_npz(self.folder / "episode.npz", arrays, compressed=False)
+            self.metrics.update(steps=steps, steps_total=self.total, checkpoint_time=steps * float(arrays["dt"]))
             outputs.write_json(self.folder / "metrics.json", self.metrics)
         self.written = steps
+        release_memory()
+
+
+_trimmed = [0.0]
+
+
+def release_memory(every_seconds: float = 10.0) -> bool:
+    """Give the heap's free memory back to the system (glibc's ``malloc_trim``), at most every ``every_seconds``
+    of wall time; returns whether it did. Freed blocks otherwise stay resident: a long recorded run's RSS
+    grew by about 1 kB a step without it (Rerun's writer threads free what they wrote in their own arenas), and
+    by about 0.3 kB with it (measured with ``experiments/soak.py``-like runs)."""
+    now = time.monotonic()
+    if now - _trimmed[0] < every_seconds or not sys.platform.startswith("linux"):
+        return False
+    _trimmed[0] = now
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        return False
+    return True
 
 
 def checkpoint_steps(every_seconds: float | None, dt: float) -> int | None:

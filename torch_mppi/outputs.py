@@ -13,7 +13,6 @@ import platform
 import socket
 import subprocess
 import sys
-from array import array
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
@@ -24,8 +23,7 @@ import torch
 from torch import Tensor
 
 import torch_mppi
-from torch_mppi.controllers.base import Diagnostics, SamplingController
-from torch_mppi.sim import Episode, Steps
+from torch_mppi.sim import Episode, EpisodeStore
 
 PACKAGES = (
     "torch", "numpy", "hydra-core", "omegaconf", "hydra-joblib-launcher", "hydra-submitit-launcher",
@@ -139,52 +137,25 @@ def episode_arrays(episode: Episode) -> dict[str, np.ndarray]:
     return {k: v.detach().cpu().numpy() for k, v in arrays.items()}
 
 
-def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+def save_npz(path: Path, arrays: dict[str, np.ndarray], compressed: bool = True) -> None:
+    """Write ``arrays`` as an npz, atomically (``compressed=False``: faster, larger; for checkpoints)."""
     tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(tmp, **arrays)
+    (np.savez_compressed if compressed else np.savez)(tmp, **arrays)
     os.replace(tmp, path)
 
 
-class Tape:
-    """An observer that keeps every step, so that an episode that raises midway still leaves its arrays.
-
-    It sees what the loop shows its observers (the state reached, the command, the diagnostics); the applied
-    control (command + plant noise) is only in the finished :class:`Episode`.
-    """
-
-    def __init__(self, x0: Tensor, dt: float) -> None:
-        self.dt = dt
-        self.states, self.commands, self.costs, self.times = Steps(), Steps(), Steps(), array("d")
-        self.states.append(x0)
-        self.diagnostics: dict[str, Steps] = {}
-
-    def __call__(self, step: int, x: Tensor, u: Tensor, info: Diagnostics, controller: SamplingController) -> None:
-        self.states.append(x)
-        self.commands.append(u)
-        self.costs.append(controller.cost.running(x, u))
-        self.times.append(info.wall_time)
-        for name, value in info.as_dict().items():
-            if name != "wall_time":
-                self.diagnostics.setdefault(name, Steps()).append(torch.as_tensor(value))
-
-    @property
-    def steps(self) -> int:
-        return len(self.commands)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """What was recorded, in the layout of :func:`episode_arrays` (without ``applied``)."""
-        n = self.steps
-        arrays = {
-            "time": torch.arange(n + 1, dtype=torch.float64) * self.dt,
-            "states": self.states.stack(dim=-2),
-            "compute_time": torch.tensor(self.times, dtype=torch.float64),
-            "dt": torch.tensor(self.dt),
-        }
-        if n:
-            arrays["commands"] = self.commands.stack(dim=-2)
-            arrays["costs"] = self.costs.stack(dim=-1)
-            arrays.update({f"diag_{k}": v.stack(dim=-1) for k, v in self.diagnostics.items()})
-        return {k: v.detach().cpu().numpy() for k, v in arrays.items()}
+def episode_so_far(store: EpisodeStore, dt: float, x0: Tensor) -> dict[str, np.ndarray]:
+    """The arrays of ``episode.npz`` for the steps in ``store`` (a checkpoint, or a run stopped midway), in the
+    layout of :func:`episode_arrays`; only ``time``, ``states`` (``x0``) and ``dt`` before the first step."""
+    if store.steps:
+        return episode_arrays(store.episode(dt))
+    arrays = {
+        "time": torch.zeros(1, dtype=torch.float64),
+        "states": x0.unsqueeze(-2),
+        "compute_time": torch.zeros(0, dtype=torch.float64),
+        "dt": torch.tensor(dt),
+    }
+    return {k: v.detach().cpu().numpy() for k, v in arrays.items()}
 
 
 # -- summary ----------------------------------------------------------------------------------------

@@ -30,7 +30,7 @@ from torch_mppi.build import Built, ConfigError, build
 from torch_mppi.jobs import run_in_child
 from torch_mppi.metrics import aggregate, evaluate, evaluate_reach
 from torch_mppi.report import parse_overrides, swept_keys
-from torch_mppi.sim import Observer, simulate
+from torch_mppi.sim import EpisodeStore, Observer, simulate
 
 
 def _conf_dir() -> Path:
@@ -123,12 +123,13 @@ def run(
         raise
     manifest["controller_seed"] = cfg.controller.seed
     steps = int(round(built.sim["duration"] / built.sim["dt"]))
-    tape = outputs.Tape(built.x0, built.sim["dt"])
+    store = EpisodeStore()  # the steps so far, also when the episode stops midway
+    so_far = lambda: outputs.episode_so_far(store, built.sim["dt"], built.x0)  # noqa: E731
     recorders = make_observers(cfg, out, built)
-    watchers = [tape, *recorders, *observers]
+    watchers = [*recorders, *observers]
     every = checkpoint.checkpoint_steps(cfg.sim.get("checkpoint_every"), built.sim["dt"])
     if every is not None:  # the episode so far, every sim.checkpoint_every simulated seconds
-        watchers.append(checkpoint.Checkpoint(out, tape, metrics, every, steps, flush=recorders))
+        watchers.append(checkpoint.Checkpoint(out, so_far, metrics, every, steps, flush=recorders))
     watchers += checkpoint.faults(overrides)  # TORCH_MPPI_FAULT: a testing aid, unset normally
     watchers.append(checkpoint.at_step_end)  # SIGINT / SIGTERM during a step: stop once every observer saw it
     bar = tqdm(total=steps, desc=built.name, unit="step", disable=not cfg.progress, file=sys.stderr, mininterval=0.5)
@@ -137,7 +138,7 @@ def run(
         with checkpoint.whole_steps():  # after it, a signal waits for the files (checkpoint.release below)
             episode = simulate(
                 built.controller, built.plant, built.x0, **built.sim, observers=watchers,
-                progress=lambda k, n: bar.update(),
+                progress=lambda k, n: bar.update(), store=store,
             )  # fmt: skip
     except BaseException as err:  # keep what was recorded, even on Ctrl-C or SIGTERM (status interrupted)
         with checkpoint.deferred():  # a second signal waits for the files
@@ -146,8 +147,8 @@ def run(
                 _close(watchers)
             except Exception:  # the run's own error is the one to report
                 pass
-            outputs.save_npz(out / "episode.npz", tape.arrays())
-            metrics.update(steps=tape.steps, steps_total=steps)
+            outputs.save_npz(out / "episode.npz", so_far())
+            metrics.update(steps=store.steps, steps_total=steps)
             metrics.pop("checkpoint_time", None)
             _fail(out, manifest, metrics, checkpoint.stop_status(err), f"{type(err).__name__}: {err}")
         raise

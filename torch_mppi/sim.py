@@ -69,10 +69,42 @@ class Steps:
     def __len__(self) -> int:
         return self.count
 
-    def stack(self, dim: int = 0) -> Tensor:
-        """Every step stacked along ``dim`` (as ``torch.stack(steps, dim)`` would)."""
+    def stack(self, dim: int = 0, count: int | None = None) -> Tensor:
+        """Every step (the first ``count``) stacked along ``dim`` (as ``torch.stack(steps, dim)`` would)."""
         parts = [*self.chunks, torch.stack(self.pending)] if self.pending else self.chunks
-        return torch.cat(parts).movedim(0, dim)
+        return torch.cat(parts)[:count].movedim(0, dim)
+
+
+class EpisodeStore:
+    """The steps of an episode as :func:`simulate` runs it, readable while it runs (a checkpoint) and after it
+    stopped midway (an exception): what becomes the :class:`Episode`, kept once."""
+
+    def __init__(self) -> None:
+        self.states, self.commands, self.applied, self.costs = Steps(), Steps(), Steps(), Steps()
+        self.times = array("d")  # seconds per command, compiling excluded
+        self.diagnostics: dict[str, Steps] = {}
+
+    @property
+    def steps(self) -> int:
+        """Control steps complete in every array (a step cut short is left out)."""
+        lengths = [len(self.commands), len(self.applied), len(self.costs), len(self.times), len(self.states) - 1]
+        return max(0, min(lengths + [len(v) for v in self.diagnostics.values()]))
+
+    def episode(self, dt: float, kept_plan_count: int = 0, compile_seconds: float = 0.0) -> Episode:
+        """The :class:`Episode` of the steps so far (at least one)."""
+        n = self.steps
+        return Episode(
+            time=torch.arange(n + 1, dtype=torch.float64) * dt,
+            states=self.states.stack(-2, n + 1),
+            commands=self.commands.stack(-2, n),
+            applied=self.applied.stack(-2, n),
+            costs=self.costs.stack(-1, n),
+            diagnostics={name: v.stack(-1, n) for name, v in self.diagnostics.items()},
+            compute_time=torch.tensor(self.times[:n], dtype=torch.float64),
+            dt=dt,
+            kept_plan_count=kept_plan_count,
+            compile_seconds=compile_seconds,
+        )
 
 
 def mismatched(
@@ -159,6 +191,7 @@ def simulate(
     observers: Sequence[Observer] = (),
     progress: Callable[[int, int], None] | None = None,
     compile: bool | None = None,
+    store: EpisodeStore | None = None,
 ) -> Episode:
     """Run one (or a batch of) closed-loop episode(s) of ``duration`` seconds at control period ``dt``.
 
@@ -178,6 +211,8 @@ def simulate(
             step, so one compilation serves every plant of the same shapes. Time spent compiling during the
             episode (the command's and the step's) is the episode's ``compile_seconds``, and is left out of
             its ``compute_time``.
+        store: where the steps are kept as the episode runs (default: a new one); a caller that gives its own
+            can read the steps so far from it, also when the episode raised midway.
     """
     dt = controller.control_dt if dt is None else _checks.positive("dt", dt)
     _checks.positive("duration", duration)
@@ -191,9 +226,9 @@ def simulate(
     gen = torch.Generator(device=x0.device).manual_seed(seed)
     controller.reset(tuple(x0.shape[:-1]))
     x = x0.to(dtype=controller.model.dtype)
-    states, commands, applied, costs, times = Steps(), Steps(), Steps(), Steps(), array("d")
-    states.append(x)
-    diags: dict[str, Steps] = {}
+    store = EpisodeStore() if store is None else store
+    store.states.append(x)
+    diags = store.diagnostics
     h = dt / substeps
     vel = list(plant.velocity_index)
     wiener = None
@@ -222,28 +257,17 @@ def simulate(
             x_next, cost = compiled_step(x, u, u_plant, w, *plant.params.values())
         else:
             x_next, cost = plant_step(x, u, u_plant, w)
-        costs.append(cost)
-        commands.append(u)
-        applied.append(u_plant)
-        times.append(info.wall_time - compiling)
+        store.costs.append(cost)
+        store.commands.append(u)
+        store.applied.append(u_plant)
+        store.times.append(info.wall_time - compiling)
         for name, value in info.as_dict().items():
             if name != "wall_time":
                 diags.setdefault(name, Steps()).append(torch.as_tensor(value))
         x = x_next
-        states.append(x)
+        store.states.append(x)
         for observer in observers:
             observer(k, x, u, info, controller)
         if progress is not None:
             progress(k + 1, steps)
-    return Episode(
-        time=torch.arange(steps + 1, dtype=torch.float64) * dt,
-        states=states.stack(dim=-2),
-        commands=commands.stack(dim=-2),
-        applied=applied.stack(dim=-2),
-        costs=costs.stack(dim=-1),
-        diagnostics={n: v.stack(dim=-1) for n, v in diags.items()},
-        compute_time=torch.tensor(times, dtype=torch.float64),
-        dt=dt,
-        kept_plan_count=controller.kept_plan_count,
-        compile_seconds=compiled_so_far() - compile_start,
-    )
+    return store.episode(dt, controller.kept_plan_count, compiled_so_far() - compile_start)
