@@ -64,6 +64,9 @@ def _system_schema(name: str, system: type[ControlAffineSystem]) -> type:
 
 
 SYSTEM_SCHEMAS = {name: _system_schema(name, cls) for name, cls in SYSTEMS.items()}
+for _schema in SYSTEM_SCHEMAS.values():  # importable by name, so that a composed config pickles
+    _schema.__module__, _schema.__qualname__ = __name__, _schema.__name__
+    globals()[_schema.__name__] = _schema
 
 
 @dataclass
@@ -115,7 +118,7 @@ class RecordingConfig:
     max_points: int = 8  # points per drawn tip path at most
     trail_steps: int = 300  # steps of the tip's trail
     plan: str = "mean"  # mean | rollout: how the updated plan's path is drawn
-    send_every: int = 25  # steps buffered before they are written
+    send_every: int = 100  # steps buffered before they are written (each write adds to the file's in-memory index)
 
 
 @dataclass
@@ -124,8 +127,9 @@ class GaussianNoiseConfig:
 
     name: str = "gaussian"
     std: float | None = 3.0
-    sigma: list[list[float]] | None = None
-    factor: list[list[float]] | None = None  # Sigma = L L^T from L (nu x m), may be singular; replaces std
+    # rows of numbers (typed Any: OmegaConf refuses an integer inside a typed nested list; build takes 4 as 4.0)
+    sigma: list[list[Any]] | None = None
+    factor: list[list[Any]] | None = None  # Sigma = L L^T from L (nu x m), may be singular; replaces std
 
 
 #: controller arguments the app sets itself: the model, cost and noise it builds, the recording's switch, and
@@ -190,6 +194,7 @@ class SimConfig:
     episodes: int = 1  # E episodes advanced together (E x K rollouts per step), each with its own noise
     initial_state_std: float = 0.0  # std of a Gaussian spread of the E initial states around initial_state
     mismatch: MismatchConfig = field(default_factory=MismatchConfig)
+    checkpoint_every: float | None = 1.0  # s of simulated time between writes of the episode so far (None: off)
 
 
 @dataclass

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 import torch
 from torch import Tensor
 
-from torch_mppi._checks import one_of
+from torch_mppi._checks import nonnegative, one_of, positive
 from torch_mppi.components import Components, component_mode, state_view
 from torch_mppi.lqr import upright_lqr_value
 from torch_mppi.systems.base import ControlAffineSystem
@@ -358,6 +358,10 @@ def swingup_cost(
     large far from the upright that any swing away from the bottom costs more at the end of a short horizon
     than staying there, a barrier that keeps the pendulum at the bottom.
     """
+    for name, value in (("energy", energy), ("tip", tip), ("control", control)):
+        nonnegative(name, value)
+    positive("lqr_r", lqr_r)
+    positive("cap", cap)
     if lqr_q is None:
         lqr_q = [1.0 if i in system.velocity_index else 10.0 for i in range(system.nx)]
     Q = torch.diag(torch.tensor(lqr_q, dtype=torch.float64))

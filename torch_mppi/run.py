@@ -15,6 +15,8 @@ it after ``hydra.compose``.
 from __future__ import annotations
 
 import logging
+import os
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -29,11 +31,12 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from torch_mppi import outputs
+from torch_mppi import checkpoint, outputs
 from torch_mppi.build import Built, ConfigError, build
+from torch_mppi.jobs import run_in_child
 from torch_mppi.metrics import aggregate, evaluate, evaluate_reach
 from torch_mppi.report import parse_overrides, swept_keys
-from torch_mppi.sim import Observer, simulate
+from torch_mppi.sim import EpisodeStore, Observer, simulate
 
 
 def _conf_dir() -> Path:
@@ -98,7 +101,7 @@ def run(
         observers: more observers of the loop, besides those of :func:`make_observers`.
         override_dirname: Hydra's ``hydra.job.override_dirname`` (default: the overrides joined by commas).
         record_refusal: on a refused value, write ``metrics.json`` (``status: config_error``) and the manifest;
-            False writes nothing (the app's single run, whose folder is then removed).
+            False leaves them out (the app's single run, whose folder is then removed).
         progress_name: the progress bar's label (default: the system's name); with ``progress=true``.
 
     Raises:
@@ -116,6 +119,7 @@ def run(
         "overrides": given,
         "swept": {k: v for k, v in given.items() if k in set(swept)},
         "override_dirname": ",".join(overrides) if override_dirname is None else override_dirname,
+        "pid": os.getpid(),  # with manifest.json's host: whether a run marked running still is
     }
     manifest = outputs.manifest(cfg.sim.seed, str(cfg.device), str(cfg.dtype))
     try:
@@ -129,33 +133,46 @@ def run(
         if isinstance(err, ConfigError):
             raise
         raise ConfigError(message) from err
-    except Exception as err:  # a bug, not a bad value: keep the traceback
+    except BaseException as err:  # a bug, not a bad value (keep the traceback), or Ctrl-C / SIGTERM
         log.exception("building the run failed")
-        _fail(out, manifest, metrics, "error", f"{type(err).__name__}: {err}")
+        _fail(out, manifest, metrics, checkpoint.stop_status(err), f"{type(err).__name__}: {err}")
         raise
-    (out / "config.yaml").write_text(resolved)
+    checkpoint.write_text(out / "config.yaml", resolved)
     outputs.write_json(out / "manifest.json", manifest)
     manifest["controller_seed"] = cfg.controller.seed
     steps = int(round(built.sim["duration"] / built.sim["dt"]))
+    store = EpisodeStore()  # the steps so far, also when the episode stops midway
+    so_far = lambda: outputs.episode_so_far(store, built.sim["dt"], built.x0)  # noqa: E731
+    recorders = make_observers(cfg, out, built)
+    watchers = [*recorders, *observers]
+    every = checkpoint.checkpoint_steps(cfg.sim.get("checkpoint_every"), built.sim["dt"])
+    if every is not None:  # the episode so far, every sim.checkpoint_every simulated seconds
+        watchers.append(checkpoint.Checkpoint(out, so_far, metrics, every, steps, flush=recorders))
+    watchers += checkpoint.faults(overrides)  # TORCH_MPPI_FAULT: a testing aid, unset normally
+    watchers.append(checkpoint.at_step_end)  # SIGINT / SIGTERM during a step: stop once every observer saw it
     compiles = bool(getattr(built.controller, "compiled", False))
     kind = "compiled" if compiles else "eager"
     log.info("%s: %d steps of %g s, %s command", built.name, steps, built.sim["dt"], kind)
-    tape = outputs.Tape(built.x0, built.sim["dt"])
-    watchers = [tape, *make_observers(cfg, out, built), *observers]
     bar = outputs.Progress(steps, progress_name or built.name, enabled=bool(cfg.progress), compiles=compiles)
     started = time.perf_counter()
     try:
-        episode = simulate(built.controller, built.plant, built.x0, **built.sim, observers=watchers, progress=bar)
-    except BaseException as err:  # keep what was recorded, even on Ctrl-C
-        bar.close()
-        try:
-            _close(watchers)
-        except Exception:  # the run's own error is the one to report
-            pass
-        outputs.save_npz(out / "episode.npz", tape.arrays())
-        metrics.update(steps=tape.steps, steps_total=steps)
-        _fail(out, manifest, metrics, "error", f"{type(err).__name__}: {err}")
-        log.error("stopped after %d of %d steps: %s", tape.steps, steps, metrics["error"])
+        with checkpoint.whole_steps():  # after it, a signal waits for the files (checkpoint.release below)
+            episode = simulate(
+                built.controller, built.plant, built.x0, **built.sim, observers=watchers,
+                progress=bar, store=store,
+            )  # fmt: skip
+    except BaseException as err:  # keep what was recorded, even on Ctrl-C or SIGTERM (status interrupted)
+        with checkpoint.deferred():  # a second signal waits for the files
+            bar.close()
+            try:
+                _close(watchers)
+            except Exception:  # the run's own error is the one to report
+                pass
+            outputs.save_npz(out / "episode.npz", so_far())
+            metrics.update(steps=store.steps, steps_total=steps)
+            metrics.pop("checkpoint_time", None)
+            _fail(out, manifest, metrics, checkpoint.stop_status(err), f"{type(err).__name__}: {err}")
+            log.error("stopped after %d of %d steps: %s", store.steps, steps, metrics["error"])
         raise
     bar.close()
     _close(watchers)
@@ -178,12 +195,14 @@ def run(
         max_tip_height=float(built.model.tip_height(episode.states).max()),
         upright_tip_height=built.model.max_tip_height,
     )
+    metrics.pop("checkpoint_time", None)
     metrics["summary"] = outputs.summary(built.name, metrics)
     outputs.save_npz(out / "episode.npz", outputs.episode_arrays(episode))
     outputs.write_json(out / "metrics.json", metrics)
     manifest.update(end_time=outputs.now(), status="ok", torch_threads=torch.get_num_threads())
     outputs.write_json(out / "manifest.json", manifest)
     log.info("%s", metrics["summary"])
+    checkpoint.release()
     return metrics
 
 
@@ -254,8 +273,12 @@ def main(cfg: DictConfig) -> float | None:
         cfg.progress = False
     _log_to_run_log()
     try:
-        metrics = run(cfg, out, overrides, swept, override_dirname=hc.job.override_dirname,
-                      record_refusal=multirun, progress_name=f"{prefix}{cfg.system.name}")  # fmt: skip
+        with checkpoint.stop_signals():
+            if multirun:  # a job runs in a child process: a job killed by a signal fails alone (torch_mppi.jobs)
+                metrics = run_in_child(cfg, out, overrides, swept, override_dirname=hc.job.override_dirname)
+            else:
+                metrics = run(cfg, out, overrides, swept, override_dirname=hc.job.override_dirname,
+                              record_refusal=False, progress_name=cfg.system.name)
     except ConfigError as err:
         print(f"{prefix}{err}", file=sys.stderr)
         if multirun:  # the job's metrics.json says config_error; the other jobs go on
@@ -265,6 +288,13 @@ def main(cfg: DictConfig) -> float | None:
             ) from None
         _remove_run_folder(out)
         sys.exit(2)
+    except KeyboardInterrupt as err:  # SIGINT or SIGTERM: the files are finished (status interrupted)
+        signum = int(getattr(err, "signum", signal.SIGINT))
+        print(f"{prefix}{signal.Signals(signum).name}: stopped; the run's files in {_shown(out)} are complete "
+              "up to the last step (status interrupted)", file=sys.stderr)  # fmt: skip
+        if multirun:
+            raise  # the sweep stops
+        sys.exit(128 + signum)
     print(f"{prefix}{metrics['summary']} -> {_shown(out)}")
     return metrics.get("cost")
 

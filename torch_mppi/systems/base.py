@@ -92,8 +92,14 @@ class ControlAffineSystem:
         self._set_params(values, dtype, device)
         self._bounds = (self.default_u_max if u_max is None else u_max, u_min)  # as given
         self._set_bounds(dtype, device)
-        if not bool(torch.all(self.u_min < self.u_max)):
-            raise ValueError(f"u_min={self.u_min.tolist()} and u_max={self.u_max.tolist()}: u_min < u_max is required")
+        bounds = torch.cat((self.u_min, self.u_max))
+        unbounded = math.isinf(self.default_u_max)  # a system without bounds by nature (a linear one) keeps +-inf
+        finite = bool((~torch.isnan(bounds)).all()) if unbounded else bool(torch.isfinite(bounds).all())
+        if not bool(torch.all(self.u_min < self.u_max)) or not finite:
+            raise ValueError(
+                f"u_min={self.u_min.tolist()} and u_max={self.u_max.tolist()} are not accepted: finite bounds with "
+                "u_min < u_max are required"
+            )
 
     # -- parameters -------------------------------------------------------------------------------
     def _set_params(self, values: dict[str, float | Tensor], dtype: torch.dtype, device: Any) -> None:
@@ -128,13 +134,23 @@ class ControlAffineSystem:
         return self.u_max.device
 
     def replace(self, **params: float | Tensor) -> ControlAffineSystem:
-        """A copy with some physical parameters replaced (tensors may carry batch dimensions)."""
+        """A copy with some physical parameters replaced (tensors may carry batch dimensions; numbers are checked
+        as the constructor checks them, tensors are not: they may be traced)."""
         unknown = set(params) - set(self.defaults)
         if unknown:
             raise ValueError(f"unknown parameter(s) {sorted(unknown)}: accepted are {sorted(self.defaults)}")
         new = copy.copy(self)
+        for name, value in params.items():
+            if isinstance(value, int | float):  # a number is checked; a tensor (maybe traced) is taken as it is
+                self._check_number(name, value)
         new._set_params({**self.values, **params}, self.dtype, self.device)
         return new
+
+    def _check_number(self, name: str, value: float) -> None:
+        zero_ok = name in self.may_be_zero
+        if not math.isfinite(value) or (value < 0 if zero_ok else value <= 0):
+            accepted = ">= 0" if zero_ok else "> 0"
+            raise ValueError(f"{type(self).__name__} parameter {name}={value!r}: a finite value {accepted} is accepted")
 
     def to(self, *args: Any, **kwargs: Any) -> ControlAffineSystem:
         """A copy on another device or in another dtype; the arguments are those of :meth:`torch.Tensor.to`
