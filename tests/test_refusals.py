@@ -46,11 +46,11 @@ APP = [
     ("controller.lambda_=-1", "controller.lambda_"),
     ("controller.lambda_=inf", "controller.lambda_"),
     ("controller.substeps=0", "controller.substeps"),
-    ("controller.control_dt=0.02", "controller.control_dt"),
+    ("controller.iterations=0", "controller.iterations"),
     ("controller.integrator=midpoint", "controller.integrator"),
-    ("controller.interpolation=cubic", "controller.interpolation"),
+    ("controller.interpolation=quintic", "controller.interpolation"),
     ("controller.temperature=hot", "controller.temperature"),
-    ("controller.noise_channel=state", "controller.noise_channel"),
+    ("controller.ess_target=1.5", "controller.ess_target"),
     ("controller.compile_chunk=0", "controller.compile_chunk"),
     # bounds reversed or not finite
     ("controller.u_min=5 controller.u_max=1", "controller.u_min"),
@@ -219,8 +219,9 @@ def test_the_entry_point_refuses_in_one_line(tmp_path):
         assert result["code"] == 2, (overrides, result)
         assert stderr.startswith("config error: ") and f"{key}=" in stderr and stderr.count("\n") == 1, stderr
         assert "Traceback" not in stderr and result["seconds"] < 10  # refused before any work
-        assert json.loads((tmp_path / f"run{i}" / "metrics.json").read_text())["status"] == "config_error"
-        assert not (tmp_path / f"run{i}" / "episode.npz").exists()
+        folder = tmp_path / f"run{i}"  # a refused single run leaves no folder, or one that says config_error
+        assert not folder.exists() or json.loads((folder / "metrics.json").read_text())["status"] == "config_error"
+        assert not (folder / "episode.npz").exists()
     assert results[-1]["code"] == 0, results[-1]  # [[4]] is 4.0
     assert json.loads((tmp_path / "ok" / "metrics.json").read_text())["status"] == "ok"
 
@@ -277,7 +278,7 @@ API = [
     (lambda: _mppi(dt=nan), "dt="),
     (lambda: _mppi(lambda_=0.0), "lambda_="),
     (lambda: _mppi(lambda_=-1.0), "lambda_="),
-    (lambda: _mppi(interpolation="cubic"), "interpolation="),
+    (lambda: _mppi(interpolation="quintic"), "interpolation="),
     (lambda: _mppi(integrator="midpoint"), "integrator="),
     (lambda: _mppi(temperature="hot"), "temperature="),
     (lambda: _mppi(control_dt=1.0), "control_dt="),

@@ -320,7 +320,8 @@ class SamplingController:
             return default if v is None else torch.as_tensor(v, dtype=model.dtype, device=model.device).expand(model.nu)
 
         self.u_min, self.u_max = as_t(u_min, model.u_min), as_t(u_max, model.u_max)
-        _checks.bounds("u_min", self.u_min, "u_max", self.u_max)
+        if u_min is not None or u_max is not None:  # given here (the model's own are checked by the model)
+            _checks.bounds("u_min", self.u_min, "u_max", self.u_max)
         self.u_init = float(u_init)
         self.keep_nominal, self.keep_zero, self.keep_states = keep_nominal, keep_zero, keep_states
         self.step_dt = self.dt / self.substeps
