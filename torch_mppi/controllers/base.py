@@ -10,9 +10,10 @@ A variant is a small class (after hydrax's design) with its state explicit:
 - :meth:`SamplingController.update` ``(state, samples) -> (state, extras)``: the new state and this
   variant's diagnostics; ``extras["weights"] (..., K)`` says how much each sample counted.
 
-The base owns the rest once: receding horizon and shift, bounds and clamping, interpolation, the rollout,
-``iterations`` optimisation rounds per command, the keeping of the previous state where every sample is
-non-finite, and the common diagnostics. One command runs as stages of plain tensor code on flat tuples of
+The base owns the rest once (the state's containers are in :mod:`~torch_mppi.controllers.state`, the
+knots' matrices in :mod:`~torch_mppi.controllers.plan`): receding horizon and shift, bounds and clamping,
+interpolation, the rollout, ``iterations`` optimisation rounds per command, the keeping of the previous state
+where every sample is non-finite, and the common diagnostics. One command runs as stages of plain tensor code on flat tuples of
 tensors (the state's fields among them): ``sample_stage`` -> ``rollout_stage`` -> ``finish_stage``. An
 engine runs them: :class:`EagerEngine` here, or the compiled engine of :mod:`torch_mppi.compiled`, which
 wraps a controller from outside (the state's tensors are inputs and outputs of its graphs, so nothing a
@@ -25,7 +26,7 @@ import inspect
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, fields, replace
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import torch
@@ -33,6 +34,16 @@ from torch import Tensor
 
 from torch_mppi import _checks
 from torch_mppi.components import Components
+from torch_mppi.controllers.plan import cubic_matrix, k_inside, k_outside, resampling_matrix
+from torch_mppi.controllers.state import (
+    COMMON_DIAGNOSTICS,
+    CommandRun,
+    Diagnostics,
+    PlanState,
+    Samples,
+    keep_where,
+    state_tensors,
+)
 from torch_mppi.costs import Cost, as_cost
 from torch_mppi.integrators import get_integrator, get_step
 from torch_mppi.noise import GaussianNoise
@@ -40,162 +51,6 @@ from torch_mppi.rollout import accumulate, finite_or_inf, rollout_of, stack_stat
 from torch_mppi.systems.base import ControlAffineSystem
 
 CONTROLLERS: dict[str, type[SamplingController]] = {}  # controller=NAME of the app -> class (filled on import)
-COMMON_DIAGNOSTICS = ("min_cost", "mean_cost", "clamped", "ess", "nonfinite", "kept_plan")
-
-
-@dataclass
-class PlanState:
-    """The state of a controller that adapts nothing but its plan: ``plan (..., N, nu)``."""
-
-    plan: Tensor
-
-
-_field_names: dict[type, tuple[str, ...]] = {}
-
-
-def state_tensors(state: Any) -> tuple[Tensor, ...]:
-    """The fields of a state dataclass, in order (a shallow tuple: no copies)."""
-    names = _field_names.get(type(state))
-    if names is None:
-        names = _field_names[type(state)] = tuple(f.name for f in fields(state))
-    return tuple(getattr(state, name) for name in names)
-
-
-def keep_where(keep: Tensor, old: Any, new: Any) -> Any:
-    """``new`` with every field replaced by ``old``'s where ``keep (...)`` (the batch shape) is true."""
-    def pick(a: Tensor, b: Tensor) -> Tensor:
-        return torch.where(keep.reshape(keep.shape + (1,) * (a.ndim - keep.ndim)), a, b)
-
-    return type(new)(*(pick(a, b) for a, b in zip(state_tensors(old), state_tensors(new))))
-
-
-@dataclass
-class Diagnostics:
-    """What one command did; every tensor has the batch shape of the state (``()`` for one episode).
-
-    Common to every variant: ``min_cost``, ``mean_cost`` (over the finite samples); ``clamped``: share of
-    sampled knot values that hit a bound; ``ess``: effective sample size ``1 / sum_k w_k^2`` of the update's
-    weights; ``nonfinite``: samples with a non-finite rollout; ``kept_plan``: 1 where every sample was
-    non-finite and the previous state was kept; ``wall_time``: seconds (a float). ``extras``: what only this
-    variant has (MPPI: ``free_energy``, ``temperature``; CEM: ``elite_threshold``, ``std``), also readable
-    as attributes (``info.temperature``). With ``iterations > 1`` they describe the last iteration, except
-    ``kept_plan``, which counts the iterations that kept the state.
-    """
-
-    min_cost: Tensor
-    mean_cost: Tensor
-    clamped: Tensor
-    ess: Tensor
-    nonfinite: Tensor
-    kept_plan: Tensor
-    extras: dict[str, Tensor]
-    wall_time: float = 0.0
-
-    def __getattr__(self, name: str) -> Tensor:
-        extras = self.__dict__.get("extras")
-        if extras is not None and name in extras:
-            return extras[name]
-        raise AttributeError(f"Diagnostics has no entry {name!r}")
-
-    def as_dict(self) -> dict[str, Tensor | float]:
-        common = {name: getattr(self, name) for name in COMMON_DIAGNOSTICS}
-        return {**common, **self.extras, "wall_time": self.wall_time}
-
-
-class Samples:
-    """One command's samples: ``knots (..., K, N, nu)`` (clamped), ``eps`` = knots - plan, and the rollout.
-
-    ``cost (..., K)``: the state part of S (``+inf`` where non-finite); ``states (..., K, T + 1, nx)`` when
-    kept; ``clamped (...)``: share of sampled knot values that hit a bound. ``eps`` is computed from ``knots``
-    and ``plan`` when first asked for.
-    """
-
-    def __init__(
-        self,
-        knots: Tensor,
-        cost: Tensor,
-        states: Tensor | None,
-        clamped: Tensor,
-        plan: Tensor | None = None,
-        eps: Tensor | None = None,
-    ) -> None:
-        if eps is None and plan is None:
-            raise ValueError("Samples needs the plan or eps")
-        self.knots, self.cost, self.states, self.clamped, self.plan, self._eps = knots, cost, states, clamped, plan, eps
-
-    @property
-    def eps(self) -> Tensor:
-        """``knots - plan``, ``(..., K, N, nu)``."""
-        if self._eps is None:
-            self._eps = self.knots - self.plan.unsqueeze(-3)
-        return self._eps
-
-
-@dataclass
-class CommandRun:
-    """What one command computed (every iteration's rounds done)."""
-
-    u: Tensor  # (..., nu) the control to apply
-    state: Any  # the next command's state (shifted)
-    updated_plan: Tensor  # (..., N, nu) the last update's plan, before the shift
-    cost: Tensor  # (..., K)
-    weights: Tensor  # (..., K)
-    knots: Tensor  # (..., K, N, nu) the last round's samples
-    plan: Tensor  # (..., N, nu) the plan they were drawn around
-    clamped: Tensor
-    states: Tensor | None
-    diagnostics: dict[str, Tensor]
-
-
-def k_inside(knots: Tensor) -> Tensor:
-    """``(..., K, N, nu)`` -> ``(N, nu, ..., K)`` (a view)."""
-    return knots.movedim((-2, -1), (0, 1))
-
-
-def k_outside(knots_t: Tensor) -> Tensor:
-    """``(N, nu, ..., K)`` -> ``(..., K, N, nu)`` (a view)."""
-    return knots_t.movedim((0, 1), (-2, -1))
-
-
-def resampling_matrix(positions: Tensor, n: int) -> Tensor:
-    """``M (len(positions), n)``: linear interpolation of ``n`` values at the (clamped) ``positions``."""
-    lo = positions.floor().long().clamp(0, n - 1)
-    frac = (positions - lo).clamp(0.0, 1.0)
-    hi = (lo + 1).clamp(max=n - 1)
-    M = torch.zeros(len(positions), n, dtype=torch.float64)
-    rows = torch.arange(len(positions))
-    M[rows, lo] += 1.0 - frac
-    M[rows, hi] += frac
-    return M
-
-
-def cubic_matrix(times: Tensor, n: int) -> Tensor:
-    """``W (len(times), n)``: the C1 cubic (Catmull-Rom Hermite) through ``n`` knots at ``0 .. n-1``, at ``times``.
-
-    Between knots ``i`` and ``i + 1`` the curve is the cubic Hermite segment with tangents
-    ``m_i = (p_{i+1} - p_{i-1}) / 2`` (one-sided at the ends, ``p_1 - p_0`` and ``p_{n-1} - p_{n-2}``): it passes
-    through every knot and its derivative is continuous. Times past the last knot hold its value.
-    """
-    W = torch.zeros(len(times), n, dtype=torch.float64)
-    if n == 1:
-        return W + 1.0
-    tangent = torch.zeros(n, n, dtype=torch.float64)  # m = tangent @ p
-    for i in range(n):
-        a, b = max(i - 1, 0), min(i + 1, n - 1)
-        tangent[i, b] += 1.0 / (b - a)
-        tangent[i, a] -= 1.0 / (b - a)
-    for row, t in enumerate(times.tolist()):
-        if t >= n - 1:
-            W[row, n - 1] = 1.0
-            continue
-        i = int(t)
-        s = t - i
-        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-        W[row, i] += h00
-        W[row, i + 1] += h01
-        W[row] += h10 * tangent[i] + h11 * tangent[i + 1]
-    return W
 
 
 class EagerEngine:

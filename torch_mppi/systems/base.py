@@ -93,7 +93,8 @@ class ControlAffineSystem:
         self._bounds = (self.default_u_max if u_max is None else u_max, u_min)  # as given
         self._set_bounds(dtype, device)
         bounds = torch.cat((self.u_min, self.u_max))
-        unbounded = math.isinf(self.default_u_max)  # a system without bounds by nature (a linear one) keeps +-inf
+        # a system without bounds by nature (a linear one) keeps +-inf
+        unbounded = bool(torch.isinf(torch.as_tensor(self.default_u_max, dtype=torch.float64)).all())
         finite = bool((~torch.isnan(bounds)).all()) if unbounded else bool(torch.isfinite(bounds).all())
         if not bool(torch.all(self.u_min < self.u_max)) or not finite:
             raise ValueError(
