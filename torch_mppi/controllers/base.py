@@ -13,8 +13,8 @@ A variant is a small class (after hydrax's design) with its state explicit:
 The base owns the rest once (the state's containers are in :mod:`~torch_mppi.controllers.state`, the
 knots' matrices in :mod:`~torch_mppi.controllers.plan`): receding horizon and shift, bounds and clamping,
 interpolation, the rollout, ``iterations`` optimisation rounds per command, the keeping of the previous state
-where every sample is non-finite, and the common diagnostics. One command runs as stages of plain tensor code on flat tuples of
-tensors (the state's fields among them): ``sample_stage`` -> ``rollout_stage`` -> ``finish_stage``. An
+where every sample is non-finite, and the common diagnostics. One command runs as stages of plain tensor code
+on flat tuples of tensors (the state's fields among them): ``sample_stage`` -> ``rollout_stage`` -> ``finish_stage``. An
 engine runs them: :class:`EagerEngine` here, or the compiled engine of :mod:`torch_mppi.compiled`, which
 wraps a controller from outside (the state's tensors are inputs and outputs of its graphs, so nothing a
 variant adapts is frozen into a graph).
