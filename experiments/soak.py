@@ -9,7 +9,7 @@ the first ``every`` steps while the episode runs (the target is below 5%; the la
 returned, also holds the finished episode's arrays), and the recording's bytes per step in each block (linear
 in steps when they stay the same). Resident memory is read twice at each point: as it is, and right after
 giving the heap's free memory back to the system (glibc's ``malloc_trim``, which the run's checkpoints also
-do, at most every 10 s): the difference is memory already freed that the allocator still holds.
+do, at most every 2 s): the difference is memory already freed that the allocator still holds.
 
 The run is the app's, with its checkpoints (``sim.checkpoint_every``, 1 s of simulated time by default). A
 line per measurement goes to stdout as it is made, so a soak cut short still shows what it reached.

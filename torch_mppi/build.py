@@ -281,8 +281,9 @@ def build_sim(cfg: DictConfig, model: ControlAffineSystem) -> tuple[ControlAffin
 
 
 # -- memory ---------------------------------------------------------------------------------------
-#: live values per sample and model step of one command, per state and control component: measured peaks of
-#: one command are about 6 (eager) and 13 (compiled) x (nx + nu) for the cart-pole, 9 for the 7-joint arm
+#: live values per sample and model step of one command, per state and control component: the measured peaks of
+#: a command are about 5 (eager) and 12 (compiled) x (nx + nu) for the cart-pole, 14 (eager) for the 7-joint
+#: arm, whose cost runs forward kinematics (docs/reliability.md)
 LIVE_VALUES_PER_COMPONENT = 16
 
 

@@ -196,11 +196,11 @@ class Checkpoint:
 _trimmed = [0.0]
 
 
-def release_memory(every_seconds: float = 10.0) -> bool:
+def release_memory(every_seconds: float = 2.0) -> bool:
     """Give the heap's free memory back to the system (glibc's ``malloc_trim``), at most every ``every_seconds``
-    of wall time; returns whether it did. Freed blocks otherwise stay resident: a long recorded run's RSS
-    grew by about 1 kB a step without it (Rerun's writer threads free what they wrote in their own arenas), and
-    by about 0.3 kB with it (measured with ``experiments/soak.py``-like runs)."""
+    of wall time; returns whether it did. glibc otherwise keeps freed blocks resident for reuse: in a long
+    recorded run, tens of MB of the recorder's and Rerun's temporaries and of the checkpoints' copies of the
+    episode (see ``docs/reliability.md``)."""
     now = time.monotonic()
     if now - _trimmed[0] < every_seconds or not sys.platform.startswith("linux"):
         return False

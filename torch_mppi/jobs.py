@@ -20,6 +20,8 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
+import time
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,11 +36,26 @@ class JobDied(RuntimeError):
     """The run's process died without reporting (by a signal or an exit code)."""
 
 
-def _child(send: Any, cfg: DictConfig, hydra: Any, env: dict, cwd: str, argv: list, args: tuple) -> None:
+def _watch(job: int, every: float = 1.0) -> None:
+    """In the child: SIGTERM to itself once the job's process ``job`` is gone (checked every ``every`` s)."""
+    while True:
+        time.sleep(every)
+        try:
+            os.kill(job, 0)
+        except ProcessLookupError:
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
+        except PermissionError:
+            pass
+
+
+def _child(send: Any, cfg: DictConfig, hydra: Any, env: dict, cwd: str, argv: list, args: tuple, job: int) -> None:
     """The child's side: the job's environment, then :func:`torch_mppi.run.run`; the outcome goes to ``send``.
 
-    The child has its own process group: a Ctrl-C in the terminal reaches it once, passed on by the job."""
+    The child has its own process group: a Ctrl-C in the terminal reaches it once, passed on by the job. It
+    stops cleanly (SIGTERM to itself) if the job's process dies."""
     os.setpgrp()
+    threading.Thread(target=_watch, args=(job,), daemon=True, name="torch_mppi-watch").start()
     os.environ.clear()
     os.environ.update(env)
     os.chdir(cwd)
@@ -122,7 +139,7 @@ def run_in_child(
         hydra = OmegaConf.to_container(HydraConfig.instance().cfg, resolve=False)
     args = (str(folder), list(overrides), list(swept), override_dirname)
     child = ctx.Process(
-        target=_child, args=(send, cfg, hydra, dict(os.environ), os.getcwd(), list(sys.argv), args),
+        target=_child, args=(send, cfg, hydra, dict(os.environ), os.getcwd(), list(sys.argv), args, os.getpid()),
         name="torch_mppi-run",
     )  # fmt: skip
     child.start()
