@@ -2,7 +2,7 @@
 and on, each in a fresh process; resident memory and the recording's size every 10,000 control steps.
 
     python experiments/soak.py [--steps 100000] [--every 10000] [--samples 256] [--threads 1]
-                               [--checkpoint-every 1.0] [--out outputs/soak]
+                               [--checkpoint-every 1.0] [--modes off,on] [--set KEY=VALUE ...] [--out outputs/soak]
 
 Prints a Markdown table (also written to ``OUT/soak.md``) and two checks: the growth of resident memory after
 the first ``every`` steps while the episode runs (the target is below 5%; the last row, taken after the run
@@ -52,6 +52,7 @@ def child(args: argparse.Namespace) -> None:
         "system=cartpole", f"controller.num_samples={args.samples}", "controller.compile=true",
         f"sim.duration={args.steps * dt}", f"sim.checkpoint_every={args.checkpoint_every}", "progress=false",
         f"recording.enabled={'true' if args.recording == 'on' else 'false'}", f"threads={args.threads}",
+        *args.set,
     ]  # fmt: skip
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
@@ -125,6 +126,7 @@ def main() -> None:
     parser.add_argument("--checkpoint-every", type=float, default=1.0, help="sim.checkpoint_every (s)")
     parser.add_argument("--out", default="outputs/soak")
     parser.add_argument("--modes", default="off,on", help="recording off, on or both (off,on)")
+    parser.add_argument("--set", action="append", default=[], help="another override of the run (repeatable)")
     parser.add_argument("--recording", default=None, help=argparse.SUPPRESS)  # the child's mode
     args = parser.parse_args()
     if args.recording is not None:
@@ -135,7 +137,7 @@ def main() -> None:
     for mode in args.modes.split(","):
         cmd = [sys.executable, __file__, "--recording", mode, "--steps", str(args.steps), "--every", str(args.every),
                "--samples", str(args.samples), "--threads", str(args.threads), "--checkpoint-every",
-               str(args.checkpoint_every), "--out", args.out]  # fmt: skip
+               str(args.checkpoint_every), "--out", args.out, *(f"--set={s}" for s in args.set)]  # fmt: skip
         rows = results.setdefault(mode, [])
         with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env) as proc:
             for line in proc.stdout:

@@ -100,9 +100,8 @@ class Recorder:
             one more model rollout per step, about 40% of an acrobot step on this machine).
         send_every: steps buffered before they are sent to the file as columns (one call per entity);
             :meth:`flush` and :meth:`close` send the rest. Each send adds a chunk per entity to the file, and
-            Rerun's file sink keeps an index entry per chunk in memory until it writes the footer on
-            :meth:`close` (about 1 kB a chunk, measured): sending every 100 steps keeps that to about 16 kB
-            per 100 steps.
+            Rerun's file sink keeps an index entry of 1 to 2 kB per chunk in memory until it writes the footer
+            on :meth:`close` (docs/reliability.md): fewer, larger sends keep the index smaller.
         recording_id: the Rerun recording id (default: a fresh uuid).
         seed: of the random subset of rollouts.
 
