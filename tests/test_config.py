@@ -222,3 +222,12 @@ def test_cli_exit_code(tmp_path):
         capture_output=True, text=True, env=env(), cwd=tmp_path, timeout=120,
     )  # fmt: skip
     assert proc.returncode == 2 and (mine / "notes.txt").read_text() == "mine"
+
+
+@pytest.mark.parametrize("controller", options("controller"))
+def test_every_controller_config_pickles(controller):
+    """A sweep job runs in a child process: its composed config (with the controller's generated schema) pickles."""
+    import pickle
+
+    cfg = compose_cfg(f"controller={controller}")
+    assert pickle.loads(pickle.dumps(cfg)).controller.name == controller

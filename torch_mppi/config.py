@@ -158,6 +158,9 @@ def controller_schema(name: str, cls: type[SamplingController]) -> type:
 
 
 CONTROLLER_SCHEMAS = {name: controller_schema(name, cls) for name, cls in CONTROLLERS.items()}
+for _schema in CONTROLLER_SCHEMAS.values():  # importable by name, so that a composed config pickles
+    _schema.__module__, _schema.__qualname__ = __name__, _schema.__name__
+    globals()[_schema.__name__] = _schema
 
 
 @dataclass
