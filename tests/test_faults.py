@@ -68,3 +68,18 @@ def test_compiled_commands_survive_half_non_finite_samples(name):
         warnings.simplefilter("error", RuntimeWarning)  # no fallback to eager
         ctrl = check(make(name, model, swingup_cost(base), compile=True), K // 2)
     assert ctrl.compiled
+
+
+def test_a_plant_that_diverges_ends_the_episode_and_keeps_every_step():
+    from torch_mppi import MPPI, simulate
+    from torch_mppi.costs import ControlQuadratic
+    from torch_mppi.systems import LinearSystem
+
+    A, B = torch.tensor([[300.0]]), torch.tensor([[1.0]])  # x grows as exp(300 t): float32 overflows in 0.3 s
+    model = LinearSystem(A, B)
+    ctrl = MPPI(model, ControlQuadratic(1, 1.0), GaussianNoise(1, std=1.0), num_samples=16, horizon=3, dt=0.01)
+    episode = simulate(ctrl, model, torch.tensor([1.0]), duration=2.0, dt=0.01)
+    n = episode.commands.shape[-2]
+    assert episode.diverged and 5 < n < 200 and episode.states.shape[-2] == n + 1
+    assert not torch.isfinite(episode.states[-1]).all() and torch.isfinite(episode.states[:-1]).all()
+    assert torch.isfinite(episode.commands).all()

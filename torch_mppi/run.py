@@ -185,7 +185,7 @@ def run(
         metrics.update(outputs.jsonable(evaluate_reach(built.model, episode, target, cfg.cost.tolerance)))
         metrics["swingup_time"] = None
     metrics.update(
-        status="ok",
+        status="diverged" if episode.diverged else "ok",
         duration=float(episode.time[-1]),
         steps=steps,
         wall_time=time.perf_counter() - started,
@@ -196,10 +196,13 @@ def run(
         upright_tip_height=built.model.max_tip_height,
     )
     metrics.pop("checkpoint_time", None)
+    if episode.diverged:  # every step up to it is kept in episode.npz
+        metrics.update(steps=int(episode.commands.shape[-2]), steps_total=steps, success=False,
+                       error=f"the plant's state became non-finite at step {episode.commands.shape[-2]} of {steps}")
     metrics["summary"] = outputs.summary(built.name, metrics)
     outputs.save_npz(out / "episode.npz", outputs.episode_arrays(episode))
     outputs.write_json(out / "metrics.json", metrics)
-    manifest.update(end_time=outputs.now(), status="ok", torch_threads=torch.get_num_threads())
+    manifest.update(end_time=outputs.now(), status=metrics["status"], torch_threads=torch.get_num_threads())
     outputs.write_json(out / "manifest.json", manifest)
     log.info("%s", metrics["summary"])
     checkpoint.release()

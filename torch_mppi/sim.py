@@ -47,6 +47,7 @@ class Episode:
     dt: float = 0.01
     kept_plan_count: int = 0
     compile_seconds: float = 0.0
+    diverged: bool = False  # the plant's state became non-finite: the episode stopped at that step
 
 
 class Steps:
@@ -270,4 +271,8 @@ def simulate(
             observer(k, x, u, info, controller)
         if progress is not None:
             progress(k + 1, steps)
+        if not bool(torch.isfinite(x).all()):  # the plant diverged: every step up to here is kept
+            episode = store.episode(dt, controller.kept_plan_count, compiled_so_far() - compile_start)
+            episode.diverged = True
+            return episode
     return store.episode(dt, controller.kept_plan_count, compiled_so_far() - compile_start)
