@@ -22,6 +22,15 @@ ESS_ROUNDS, ESS_GRID = 5, 16  # temperature="ess": rounds of a 16-point bracketi
 ESS_LOG_RANGE = (-12.0, 12.0)  # log(lambda / spread) searched, spread = median - min of the costs
 
 
+def finite_softmax(logits: Tensor, finite: Tensor) -> Tensor:
+    """``softmax`` over the last dimension of the ``logits`` of the ``finite`` samples (the others get 0); all
+    0 where no sample is finite."""
+    logits = torch.where(finite, logits, torch.full_like(logits, -math.inf))
+    any_finite = finite.any(dim=-1, keepdim=True)
+    logits = torch.where(any_finite, logits, torch.zeros_like(logits))
+    return torch.where(any_finite, torch.softmax(logits, dim=-1), torch.zeros_like(logits))
+
+
 def mppi_weights(cost: Tensor, temperature: Tensor | float) -> Tensor:
     """``w_k = exp(-S_k / lambda) / sum_j exp(-S_j / lambda)`` over the last dimension, in log space.
 
@@ -31,11 +40,7 @@ def mppi_weights(cost: Tensor, temperature: Tensor | float) -> Tensor:
     lam = torch.as_tensor(temperature, dtype=cost.dtype, device=cost.device)
     if lam.ndim:
         lam = lam.unsqueeze(-1)
-    finite = torch.isfinite(cost)
-    logits = torch.where(finite, -cost / lam, torch.full_like(cost, -math.inf))
-    any_finite = finite.any(dim=-1, keepdim=True)
-    logits = torch.where(any_finite, logits, torch.zeros_like(logits))
-    return torch.where(any_finite, torch.softmax(logits, dim=-1), torch.zeros_like(logits))
+    return finite_softmax(-cost / lam, torch.isfinite(cost))
 
 
 def free_energy(cost: Tensor, temperature: Tensor | float) -> Tensor:
@@ -109,10 +114,7 @@ class MPPI(SamplingController):
         else:  # replaced by the lowest finite cost, so that it changes no minimum the weighting takes
             lowest = torch.where(finite, cost, torch.full_like(cost, math.inf)).amin(-1, keepdim=True)
             safe = torch.where(finite, cost, torch.where(torch.isfinite(lowest), lowest, torch.zeros_like(lowest)))
-        logits = torch.where(finite, self.log_weights(safe, lam) + offset, torch.full_like(cost, -math.inf))
-        any_finite = finite.any(-1, keepdim=True)
-        logits = torch.where(any_finite, logits, torch.zeros_like(logits))
-        return torch.where(any_finite, torch.softmax(logits, dim=-1), torch.zeros_like(logits))
+        return finite_softmax(self.log_weights(safe, lam) + offset, finite)
 
     def temperature_of(self, cost: Tensor, offset: Tensor | float = 0.0) -> Tensor:
         """The lambda of this command, ``(...)``."""
