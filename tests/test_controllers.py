@@ -103,6 +103,18 @@ def test_smooth_mppi_controls_are_the_integrated_sampled_rates():
     assert float(bounded.rates(bounded.state.last, k).abs().max()) <= 2.0 + 1e-9
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 9, 10, 17, 97, 100])
+def test_cumulative_sum_traced_for_compiling_is_torchs_cumsum(n):
+    from torch_mppi.controllers.plan import cumulative_sum
+    from torch_mppi.fastmath import as_numbers
+
+    x = torch.randn(n, 3, 7, dtype=torch.float64, generator=torch.Generator().manual_seed(n))
+    with as_numbers():  # the blocked form, as compiled code computes it
+        blocked = cumulative_sum(x)
+    assert blocked.shape == x.shape
+    torch.testing.assert_close(blocked, torch.cumsum(x, 0), rtol=0, atol=1e-12)
+
+
 def test_smooth_mppi_shift_carries_the_control_before_the_first_knot():
     system = Pendulum(dtype=F64, u_max=100.0)
     ctrl = SmoothMPPI(system, ControlBowl(), GaussianNoise(1, std=1.0, dtype=F64), num_samples=4, horizon=12,

@@ -47,23 +47,30 @@ def hashed_indices(count: int, device: torch.device | str) -> Tensor:
     return found
 
 
-def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
-    """``count`` standard normals from the int32 ``key`` (0-d): Box-Muller on hashed element indices.
+def counter_normal_pair(count: int, key: Tensor, dtype: torch.dtype) -> tuple[Tensor, Tensor]:
+    """Two independent sets of ``count`` standard normals from the int32 ``key`` (0-d): Box-Muller's pair.
 
-    Element ``i < n = ceil(count / 2)`` is ``r_i cos(a_i)`` and element ``n + i`` is ``r_i sin(a_i)``, with
-    ``r = sqrt(-2 log u1)``, ``a = 2 pi u2`` and ``u1, u2`` the 24-bit uniforms in ``(0, 1)`` of
-    ``hash(hash(i) ^ key)`` and ``hash(hash(n + i) ^ key)``. Hashing the index before the key is mixed in keeps
-    two keys that differ in a few low bits from giving the same numbers in another order (as ``hash(i ^ key)``
-    would: ``{i ^ key}`` is then the same set of indices); ``hash(i)`` is :func:`hashed_indices`.
-    Computed in ``dtype`` (in float32 the eager and the compiled logarithm and cosine differ in the last bit,
-    which would separate a float64 eager and compiled command by 1e-7).
+    Element ``i`` of the first is ``r_i cos(a_i)`` and of the second ``r_i sin(a_i)``, with ``r = sqrt(-2 log u1)``,
+    ``a = 2 pi u2`` and ``u1, u2`` the 24-bit uniforms in ``(0, 1)`` of ``hash(hash(i) ^ key)`` and
+    ``hash(hash(count + i) ^ key)``. Hashing the index before the key is mixed in keeps two keys that differ in a
+    few low bits from giving the same numbers in another order (as ``hash(i ^ key)`` would: ``{i ^ key}`` is then
+    the same set of indices); ``hash(i)`` is :func:`hashed_indices`. Computed in ``dtype`` (in float32 the eager and
+    the compiled logarithm and cosine differ in the last bit, which would separate a float64 eager and compiled
+    command by 1e-7).
     """
-    n = (count + 1) // 2
-    bits = (_hash32(hashed_indices(2 * n, key.device) ^ key) >> 8) & 0xFFFFFF
+    bits = (_hash32(hashed_indices(2 * count, key.device) ^ key) >> 8) & 0xFFFFFF
     uniform = bits.to(dtype) * 2.0**-24 + 2.0**-25
-    radius = torch.sqrt(-2.0 * fast_log(uniform[:n]))
-    sin, cos = sin_and_cos((2 * math.pi) * uniform[n:])
-    return torch.cat((radius * cos, radius * sin))[:count]
+    radius = torch.sqrt(-2.0 * fast_log(uniform[:count]))
+    sin, cos = sin_and_cos((2 * math.pi) * uniform[count:])
+    return radius * cos, radius * sin
+
+
+def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
+    """``count`` standard normals from the int32 ``key`` (0-d): the pairs of :func:`counter_normal_pair` for
+    ``n = ceil(count / 2)``, the first ``n`` then the second (element ``i < n`` is ``r_i cos(a_i)``, element ``n + i``
+    is ``r_i sin(a_i)``)."""
+    first, second = counter_normal_pair((count + 1) // 2, key, dtype)
+    return torch.cat((first, second))[:count]
 
 
 class GaussianNoise:
@@ -134,6 +141,21 @@ class GaussianNoise:
             count = math.prod(shape) * self.rank
             return counter_normal(count, drawn, self.sigma.dtype).reshape(*shape, self.rank)
         return drawn
+
+    def draw_pair(self, shape: tuple[int, ...], generator: torch.Generator | None = None) -> Tensor:
+        """What :meth:`standard_pair` needs from ``generator``: with ``rng="counter"`` one key, as for :meth:`draw`."""
+        if self.rng == "counter":
+            return self.draw(shape, generator)
+        return torch.stack([self.draw(shape, generator), self.draw(shape, generator)])
+
+    def standard_pair(self, shape: tuple[int, ...], drawn: Tensor) -> tuple[Tensor, Tensor]:
+        """Two independent sets of standard normals ``(*shape, m)`` from what :meth:`draw_pair` returned (with the
+        counter-based generator both halves of Box-Muller's pairs: the price of one set of uniforms per pair)."""
+        if self.rng == "counter":
+            count = math.prod(shape) * self.rank
+            first, second = counter_normal_pair(count, drawn, self.sigma.dtype)
+            return first.reshape(*shape, self.rank), second.reshape(*shape, self.rank)
+        return drawn[0], drawn[1]
 
     def scale(self, z: Tensor) -> Tensor:
         """``L z``: perturbations with covariance Sigma from standard normals ``(..., m)``."""
@@ -213,6 +235,13 @@ class ColoredNoise(GaussianNoise):
     def standard(self, shape: tuple[int, ...], drawn: Tensor) -> Tensor:
         white = super().standard((2 * shape[0], *shape[1:]), drawn)  # (2N, ..., m)
         return torch.einsum("nm,m...->n...", self.filter(shape[0]), white)
+
+    def draw_pair(self, shape: tuple[int, ...], generator: torch.Generator | None = None) -> Tensor:
+        return super().draw_pair((2 * shape[0], *shape[1:]), generator)
+
+    def standard_pair(self, shape: tuple[int, ...], drawn: Tensor) -> tuple[Tensor, Tensor]:
+        pair = super().standard_pair((2 * shape[0], *shape[1:]), drawn)  # (2N, ..., m) each
+        return tuple(torch.einsum("nm,m...->n...", self.filter(shape[0]), white) for white in pair)
 
     def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> ColoredNoise:
         return ColoredNoise(self.nu, beta=self.beta, sigma=self.sigma.to(device=device, dtype=dtype), dtype=dtype,

@@ -1,11 +1,14 @@
 """log-MPPI (Mohamed et al. 2022, "Autonomous Navigation of AGVs in Unknown Cluttered Environments: log-MPPI
 Control Strategy", IEEE RA-L, section III): MPPI whose perturbations are drawn from a normal-log-normal mixture.
 
-Each perturbation is the product ``eps = n * l`` of a normal ``n ~ N(0, Sigma)`` and, per element, a
-log-normal ``l = exp(s z - s^2)`` with ``z ~ N(0, 1)``: heavier tails than the normal, so more samples
-explore far from the plan. The log-normal's location ``-s^2`` makes ``E[l^2] = 1``, so the perturbations keep
-the noise's covariance Sigma (the choice of this implementation; the paper leaves both parameters free). The
-update is MPPI's.
+Each perturbation is ``eps = L (n * l)``, ``L`` the noise's factor (``Sigma = L L^T``), of the elementwise product
+of a standard normal ``n`` and a log-normal ``l = exp(s z - s^2)`` with ``z ~ N(0, 1)`` independent of ``n``:
+heavier tails than the normal, so more samples explore far from the plan (for a diagonal Sigma each element of
+``eps`` is a normal times its own log-normal). The log-normal's location ``-s^2`` makes ``E[l^2] = 1``, so the
+perturbations keep the noise's covariance Sigma (the choice of this implementation; the paper leaves both
+parameters free). ``n`` and ``z`` are the two halves of the noise's :meth:`~torch_mppi.noise.GaussianNoise.
+standard_pair` (with the counter-based generator, the cosine and sine of one Box-Muller pair). The update is
+MPPI's.
 """
 
 from __future__ import annotations
@@ -32,12 +35,10 @@ class LogMPPI(MPPI):
         super().__init__(*args, **kwargs)
 
     def draw(self, batch_shape: tuple[int, ...]) -> Tensor:
-        shape = self.noise_shape(batch_shape)
-        return torch.stack([self.noise.draw(shape, self.generator), self.noise.draw(shape, self.generator)])
+        return self.noise.draw_pair(self.noise_shape(batch_shape), self.generator)
 
     def perturb(self, state: PlanState, drawn: Tensor, scale: Tensor) -> Tensor:
-        batch = state.plan.shape[:-2]
-        normal = self.noise.transform(self.noise_shape(batch), drawn[0])  # (N, ..., K, nu)
+        normal, log_factor = self.noise.standard_pair(self.noise_shape(state.plan.shape[:-2]), drawn)  # (N, ..., K, m)
         s = self.lognormal_sigma
-        lognormal = torch.exp(s * self.noise.standard(self.noise_shape(batch), drawn[1]) - s * s)
-        return state.plan.unsqueeze(-3) + (normal * lognormal * scale).movedim(0, -2)
+        lognormal = torch.exp(s * log_factor - s * s)
+        return state.plan.unsqueeze(-3) + (self.noise.scale(normal * lognormal) * scale).movedim(0, -2)

@@ -19,6 +19,7 @@ from torch import Tensor
 from torch_mppi import _checks
 from torch_mppi.controllers.base import Samples, resampling_matrix
 from torch_mppi.controllers.mppi import MPPI, free_energy
+from torch_mppi.controllers.plan import cumulative_sum
 
 
 @dataclass
@@ -62,21 +63,22 @@ class SmoothMPPI(MPPI):
         batch = state.plan.shape[:-2]
         change = self.noise.transform(self.noise_shape(batch), drawn) * scale  # (N, ..., K, nu): dt * rate noise
         if self.rate_max is None:  # u_{-1} + dt cumsum(r + eps / dt) = plan + cumsum(eps)
-            return state.plan.unsqueeze(-3) + change.movedim(0, -2).cumsum(-2)  # (compiled, a scan along the
-            # outermost dimension is many times slower than along the moved view)
-        rates = self.rates(state.last, state.plan).unsqueeze(-3) + change.movedim(0, -2) / self.dt
+            plan = state.plan.movedim(-2, 0).unsqueeze(-2)  # (N, ..., 1, nu)
+            return (plan + cumulative_sum(change)).movedim(0, -2)  # (integrated along the horizon, laid out first)
+        rates = self.rates(state.last, state.plan).movedim(-2, 0).unsqueeze(-2) + change / self.dt
         rates = rates.clamp(-self.rate_max, self.rate_max)
-        return state.last.unsqueeze(-2).unsqueeze(-3) + self.dt * rates.cumsum(-2)
+        return (state.last.unsqueeze(-2) + self.dt * cumulative_sum(rates)).movedim(0, -2)
 
     def update(self, state: SmoothState, samples: Samples) -> tuple[SmoothState, dict[str, Tensor]]:
-        last = state.last.unsqueeze(-2)  # (..., 1, nu): against the samples' (..., K, N, nu)
-        rates = self.rates(last, samples.knots)
-        smoothness = self.rate_cost * self.dt * (rates * rates).sum(dim=(-2, -1))
+        knots = samples.knots  # (..., K, N, nu)
+        first = knots[..., 0, :] - state.last.unsqueeze(-2)  # (..., K, nu); the differences without a copy:
+        rest = knots[..., 1:, :] - knots[..., :-1, :]  # sum |r|^2 dt = sum |du|^2 / dt
+        smoothness = self.rate_cost / self.dt * ((first * first).sum(-1) + (rest * rest).sum(dim=(-2, -1)))
         total = samples.cost + smoothness  # (inf stays inf)
         info = 0.0
         if self.information_cost:  # in rate space: Sigma_r = Sigma / dt^2
             plan_rates = self.rates(state.last, state.plan)
-            rate_eps = rates - plan_rates.unsqueeze(-3)
+            rate_eps = self.rates(state.last.unsqueeze(-2), knots) - plan_rates.unsqueeze(-3)
             info = torch.einsum("...nu,uv,...knv->...k", plan_rates, self.noise.precision * self.dt**2, rate_eps)
         offset = -info if isinstance(info, Tensor) else 0.0
         lam = self.temperature_of(total, offset)
