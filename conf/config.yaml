@@ -5,11 +5,11 @@ defaults:
   - schema_config        # torch_mppi/config.py: the structured schema of this file
   - _self_
   - system: acrobot
-  - cost: ${system}_swingup   # the default cost follows the chosen system
+  - cost: ${system}           # the system's default cost: cost/SYSTEM.yaml names it (a swing-up, or an arm's reach)
   - noise: gaussian
   - controller: mppi
   - sim: default
-  - optional tuning: ${system}  # per-system values of other groups (noise std, episode length)
+  - optional system_defaults: ${system}  # per-system values of other groups (noise std, episode length)
   - optional tuned: ${controller}_${system}  # a controller's tuned settings for the system (tuned/)
   - experiment: null     # a preset from experiment/, e.g. experiment=acrobot_swingup
 

@@ -140,7 +140,7 @@ def test_tasks_set_system_bounds_and_duration(task, system, u_max, duration):
     cfg = compose_cfg(f"+task={task}", "controller=cem")
     assert (cfg.system.name, cfg.system.u_max, cfg.sim.duration) == (system, u_max, duration)
     assert cfg.cost.name == "swingup"
-    if system == "cartpole":  # the per-system tuning and the tuned presets follow the task's system
+    if system == "cartpole":  # the per-system defaults and the tuned presets follow the task's system
         assert cfg.noise.std == 20.0 and cfg.controller.min_std == 4.0
 
 

@@ -35,7 +35,7 @@ def test_conf_dir_is_the_checkouts():
 def test_every_option_composes_and_builds(group_option):
     group, option = group_option
     # a cost made for one system (arm_reach: a URDF arm's) is built with that system
-    own = [f"system={s}" for s in options("system") if group == "cost" and option.startswith(f"{s}_")]
+    own = [f"system={s}" for s in options("system") if group == "cost" and (option == s or option.startswith(f"{s}_"))]
     if group == "tuned":  # a controller's preset for a system: CONTROLLER_SYSTEM, chosen by the two
         controller = next(c for c in options("controller") if option.startswith(f"{c}_"))
         own = [f"controller={controller}", f"system={option.removeprefix(controller + '_')}"]
@@ -53,9 +53,12 @@ def test_every_option_composes_and_builds(group_option):
 def test_defaults_follow_the_system(system):
     cfg = compose_cfg(f"system={system}")
     assert cfg.system.name == system
-    tuning = OmegaConf.load(CONF_DIR / "tuning" / f"{system}.yaml")
-    assert cfg.noise.std == tuning.noise.std and cfg.sim.duration == tuning.sim.duration
-    cost = OmegaConf.load(CONF_DIR / "cost" / f"{system}_swingup.yaml")
+    defaults = OmegaConf.load(CONF_DIR / "system_defaults" / f"{system}.yaml")
+    assert cfg.noise.std == defaults.noise.std and cfg.sim.duration == defaults.sim.duration
+    slot = OmegaConf.load(CONF_DIR / "cost" / f"{system}.yaml")  # names the system's default cost
+    named = slot.defaults[0]
+    assert named.endswith("_reach" if system in ("arm7", "planar_arm") else "_swingup")  # named for what it is
+    cost = OmegaConf.load(CONF_DIR / "cost" / f"{named}.yaml")
     assert cfg.cost.name == cost.name and cfg.cost.get("state") == cost.get("state")
     built = build(cfg)
     assert built.model.nu == built.noise.nu
