@@ -14,7 +14,7 @@ $(BIN)/python:
 	if ! command -v nvidia-smi >/dev/null 2>&1; then $(BIN)/pip install -q "torch==2.13.0"; fi
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -q -e ".[test,dev]"
+	$(BIN)/pip install -q -e ".[test,dev,tune]"
 	touch $(STAMP)
 
 setup: $(STAMP)

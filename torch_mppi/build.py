@@ -18,7 +18,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from torch_mppi import _checks
-from torch_mppi.config import DEVICES, DTYPES, SYSTEMS
+from torch_mppi.config import DEVICES, DTYPES, OBJECTIVES, SYSTEMS
 from torch_mppi.controllers import CONTROLLERS, SamplingController
 from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState, reach_cost, swingup_cost
 from torch_mppi.noise import ColoredNoise, GaussianNoise
@@ -113,6 +113,7 @@ def resolve_device(cfg: DictConfig) -> tuple[torch.device, torch.dtype]:
         dtype = _checks.one_of("dtype", cfg.dtype, tuple(DTYPES))
         if cfg.threads is not None:
             _checks.at_least("threads", cfg.threads, 1)
+        _checks.one_of("objective", cfg.get("objective", "cost"), OBJECTIVES)
     except ValueError as err:  # top-level keys: the core's message already names them
         raise _error(str(err)) from err
     if device == "cuda" and not torch.cuda.is_available():

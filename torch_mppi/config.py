@@ -37,6 +37,7 @@ SYSTEMS: dict[str, type[ControlAffineSystem]] = {
 }
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
 DEVICES = ("cpu", "cuda")
+OBJECTIVES = ("cost", "success")  # what the app returns to a sweeper (metrics.tuning_objective for success)
 
 
 # -- schemas ----------------------------------------------------------------------------------------
@@ -213,6 +214,7 @@ class Config:
     dtype: str = "float32"
     threads: int | None = None
     progress: bool = True
+    objective: str = "cost"  # what the app returns to a sweeper: cost (the episodes' mean cost) | success
     recording: RecordingConfig = field(default_factory=RecordingConfig)
 
 

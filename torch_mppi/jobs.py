@@ -88,7 +88,8 @@ def _context() -> Any:
     ctx = multiprocessing.get_context("forkserver")
     # a child prepares itself with the start method of this process (a joblib worker's is loky's)
     method = type(multiprocessing.get_context()).__module__
-    ctx.set_forkserver_preload([method, "torch_mppi.run"])
+    # (not torch_mppi.run itself: a child runs it afresh as its main module, and one imported before would warn)
+    ctx.set_forkserver_preload([method, "torch_mppi.jobs", "torch_mppi.build", "hydra"])
     return ctx
 
 

@@ -158,6 +158,19 @@ PER_EPISODE = (
 MEANS = ("time_upright", "energy", "effort", "smoothness", "control_rate", "control_hf_share", "ess_share", "cost")
 
 
+def tuning_objective(metrics: dict) -> float:
+    """One number to maximise when tuning (``objective=success`` in the app): the success rate first, then
+    the swing-up time. ``success - (0.8 / E) * t / duration`` with ``t`` the median swing-up time of the
+    successful episodes (``duration`` when none succeeded) and ``E`` the number of episodes: the time term is
+    below one episode's share of the success rate (``1 / E``), so one more success always outranks any time.
+    """
+    episodes = int(metrics.get("episodes") or 1)
+    duration = float(metrics["duration"])
+    t = metrics.get("swingup_time")
+    t = duration if t is None or not math.isfinite(float(t)) else min(float(t), duration)
+    return float(metrics["success"]) - (0.8 / episodes) * t / duration
+
+
 def aggregate(metrics: dict[str, Tensor | float]) -> dict[str, object]:
     """Summary of a batch of episodes from :func:`evaluate`'s per-episode entries (batch shape ``(E,)``).
 

@@ -34,7 +34,7 @@ from omegaconf.errors import OmegaConfBaseException
 from torch_mppi import checkpoint, outputs
 from torch_mppi.build import Built, ConfigError, build
 from torch_mppi.jobs import run_in_child
-from torch_mppi.metrics import aggregate, evaluate, evaluate_reach
+from torch_mppi.metrics import aggregate, evaluate, evaluate_reach, tuning_objective
 from torch_mppi.report import parse_overrides, swept_keys
 from torch_mppi.sim import EpisodeStore, Observer, simulate
 
@@ -260,7 +260,8 @@ def _remove_run_folder(folder: Path) -> None:
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def main(cfg: DictConfig) -> float | None:
-    """The entry point: one run into Hydra's output folder; returns the episode's cost (for sweepers)."""
+    """The entry point: one run into Hydra's output folder; returns what ``objective`` names, for sweepers: the
+    episodes' cost, or :func:`~torch_mppi.metrics.tuning_objective` (success first, then swing-up time)."""
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN
     out = Path(hc.runtime.output_dir)
@@ -299,6 +300,8 @@ def main(cfg: DictConfig) -> float | None:
             raise  # the sweep stops
         sys.exit(128 + signum)
     print(f"{prefix}{metrics['summary']} -> {_shown(out)}")
+    if cfg.get("objective", "cost") == "success":  # maximised by a tuning sweep (conf/tune/)
+        return tuning_objective(metrics)
     return metrics.get("cost")
 
 
