@@ -62,7 +62,7 @@ success 19/20 [0.76-0.99] · swing-up 4.50 [4.00-5.25] s |
 | cem | 32 | failed | missing |
 | cem | 64 | failed | success 10/20 [0.30-0.70] · swing-up 6.00 [5.00-7.00] s |
 
-7 jobs: 5 finished, 2 failed, 1 missing.
+7 jobs: 5 finished, 2 not finished, 1 missing.
 
 ## Samples to solve (smallest K with success >= 95%)
 
@@ -73,7 +73,7 @@ success 19/20 [0.76-0.99] · swing-up 4.50 [4.00-5.25] s |
 | mppi | acrobot20 | 64 |
 | mppi | cartpole | 64 |
 
-Failed jobs:
+Jobs that did not finish:
 - 4 (controller=cem, task=cartpole, controller.num_samples=32): config error: x=1 is not accepted
 - 5 (controller=cem, task=cartpole, controller.num_samples=64): no metrics.json (the job died before writing it)
 
@@ -155,7 +155,7 @@ def test_smoke_benchmark_end_to_end_through_the_report(tmp_path):
                          capture_output=True, text=True, timeout=60)  # fmt: skip
     assert rep.returncode == 0, rep.stderr[-2000:]
     text = (sweep / "benchmark.md").read_text()
-    assert "| controller | cartpole | pendulum |" in text and "4 jobs: 4 finished, 0 failed, 0 missing." in text
+    assert "| controller | cartpole | pendulum |" in text and "4 jobs: 4 finished, 0 not finished, 0 missing." in text
     for controller in ("mppi", "cem"):
         line = next(line for line in text.splitlines() if line.startswith(f"| {controller} |"))
         assert line.count("success ") == 2 and line.count("/4 [") == 2

@@ -36,11 +36,12 @@ def _interval(lo: Any, hi: Any, digits: int) -> str:
 
 
 def cell(row: dict[str, Any] | None) -> str:
-    """One job's table cell: ``success k/n [lo-hi] · swing-up t [lo-hi] s``; ``missing`` or ``failed``."""
+    """One job's table cell: ``success k/n [lo-hi] · swing-up t [lo-hi] s``; ``missing``, or the status of a
+    job that did not finish (``failed``, ``running``, ``incomplete``, ``interrupted``)."""
     if row is None:
         return "missing"
     if row["status"] != "ok":
-        return "failed"
+        return str(row["status"])
     n, k = row.get("episodes"), row.get("successes")
     if n is None:  # a single-episode job
         n, k = 1, int(bool(row.get("success")))
@@ -86,7 +87,8 @@ def layout(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, list[str
         cells.setdefault((line, str(row.get(tkey))), row)  # the first job of a grid point
     present = set(value.values())
     missing = [", ".join(_label(k, v) for k, v in zip(keys, p)) for p in expected if p not in present]
-    failed = [f"{row['job']} ({', '.join(_label(k, row.get(k)) for k in keys)}): {row['error']}"
+    failed = [f"{row['job']} ({', '.join(_label(k, row.get(k)) for k in keys)})"
+              + ("" if row["status"] == "failed" else f" [{row['status']}]") + f": {row['error']}"
               for row in rows if row["status"] != "ok"]  # fmt: skip
     return {"task": tkey, "tasks": tasks, "others": others, "lines": lines, "cells": cells, "failed": failed,
             "missing": missing}  # fmt: skip
@@ -124,7 +126,7 @@ def write_markdown(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, 
         cells = [cell(t["cells"].get((line, task))) for task in t["tasks"]]
         lines.append("| " + " | ".join([*line, *cells]) + " |")
     ok = sum(row["status"] == "ok" for row in rows)
-    lines += ["", f"{len(rows)} jobs: {ok} finished, {len(t['failed'])} failed, {len(t['missing'])} missing."]
+    lines += ["", f"{len(rows)} jobs: {ok} finished, {len(t['failed'])} not finished, {len(t['missing'])} missing."]
     if SAMPLES_KEY in keys:
         group_keys = [k for k in keys if k != SAMPLES_KEY]
         lines += ["", f"## Samples to solve (smallest K with success >= {SOLVED:.0%})", "",
@@ -132,7 +134,7 @@ def write_markdown(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, 
         for group, k in sorted(samples_to_solve(rows, keys).items()):
             lines.append("| " + " | ".join(group) + f" | {'none' if k is None else f'{k:g}'} |")
     if t["failed"]:
-        lines += ["", "Failed jobs:", *[f"- {item}" for item in t["failed"]]]
+        lines += ["", "Jobs that did not finish:", *[f"- {item}" for item in t["failed"]]]
     if t["missing"]:
         lines += ["", "Missing jobs (no job folder):", *[f"- {item}" for item in t["missing"]]]
     path = out / "benchmark.md"
