@@ -10,8 +10,10 @@ In a traced graph (``fused=True``) each is one operator, ``torch_mppi::sin_cos_v
 that :func:`register_lowering` teaches TorchInductor to generate as these few dozen arithmetic operations,
 fused into the loop of their consumers. Written as tensor operations instead, the compiler would inline every
 shared intermediate (the reduced angle, its square) into each of its uses, over and over: a rollout chunk
-took three times as long to compile. Without the lowering (another torch, or its internals moved) the
-operators run as ``torch.sin``, ``torch.cos`` and ``torch.log``: slower, the same values to 1e-7.
+took three times as long to compile. Without the lowering (its internals moved) the operators run as
+``torch.sin``, ``torch.cos`` and ``torch.log``: slower, the same values to 1e-7. On a torch release the
+lowering was not tested on (:data:`torch_mppi.inductor.TESTED_ON`) graphs are traced with ``torch.sin``,
+``torch.cos`` and ``torch.log`` themselves (``as_numbers(fused=False)``).
 
 Which code uses them is decided here, not by the code itself: while a graph is traced for compiling
 (:func:`as_numbers`), every ``torch.sin`` and ``torch.cos`` of a float32 CPU tensor is taken from the fused pair
@@ -25,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
+import threading
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -187,19 +190,28 @@ def register_lowering() -> bool:
         return False
 
 
-_traced = False  # within as_numbers(): a graph is being traced for compiling
+class _Tracing(threading.local):
+    """Within :func:`as_numbers`, in this thread: ``traced`` (a graph is being traced for compiling) and ``fused``
+    (its sines, cosines and logarithms are the fused operators). Per thread: code that runs eagerly in another
+    thread meanwhile is not traced."""
+
+    traced = False
+    fused = False
+
+
+_tracing = _Tracing()
 
 
 def traced_for_compiling() -> bool:
     """Whether the code running now is being traced for compiling (within :func:`as_numbers`)."""
-    return _traced
+    return _tracing.traced
 
 
 def _fast_math(x: Tensor) -> bool:
     """Whether the sine, cosine and logarithm of ``x`` are the fused operators: in float32 CPU code traced for
-    compiling (there a sine and cosine together cost about half of the compiler's two calls, a logarithm about
-    two thirds of its call)."""
-    return _traced and x.dtype == torch.float32 and x.device.type == "cpu"
+    compiling with ``fused`` (there a sine and cosine together cost about half of the compiler's two calls, a
+    logarithm about two thirds of its call)."""
+    return _tracing.traced and _tracing.fused and x.dtype == torch.float32 and x.device.type == "cpu"
 
 
 def fast_log(x: Tensor) -> Tensor:
@@ -240,18 +252,19 @@ class _FusedSineCosine(TorchFunctionMode):
 
 
 @contextlib.contextmanager
-def as_numbers() -> Iterator[None]:
-    """Within: code is traced for compiling (:func:`traced_for_compiling`): sines and cosines of float32 CPU
-    tensors are the fused pair, and code written on ``(..., n)`` tensors runs on the rollout's components
-    (:mod:`torch_mppi.components`). Python numbers (the systems' scalar parameters, the costs' weights) are
-    literals of the traced graph in any case."""
-    global _traced
-    before, _traced = _traced, True
+def as_numbers(fused: bool = True) -> Iterator[None]:
+    """Within: code is traced for compiling (:func:`traced_for_compiling`): with ``fused``, sines, cosines and
+    logarithms of float32 CPU tensors are the fused operators (else ``torch.sin``, ``torch.cos``, ``torch.log``),
+    and code written on ``(..., n)`` tensors runs on the rollout's components (:mod:`torch_mppi.components`).
+    Python numbers (the systems' scalar parameters, the costs' weights) are literals of the traced graph in any
+    case."""
+    before = _tracing.traced, _tracing.fused
+    _tracing.traced, _tracing.fused = True, fused and OPERATORS
     try:
-        if OPERATORS:
+        if _tracing.fused:
             with _FusedSineCosine():
                 yield
         else:
             yield
     finally:
-        _traced = before
+        _tracing.traced, _tracing.fused = before

@@ -6,6 +6,11 @@ of :func:`_plain_vec_isa`, the dtype-rule table of :func:`_dtype_rules_once`) an
 :mod:`torch_mppi.fastmath`; :func:`direct_call` then calls the generated code without AOTAutograd's runtime
 wrappers where that returns exactly the same. :func:`untraced` keeps a computation out of a traced graph.
 The command built from such graphs is :mod:`torch_mppi.compiled`.
+
+Those workarounds, the options and the lowerings reach into TorchInductor's private internals, which change
+between torch releases: each applies only on the releases it was tested on (:data:`TESTED_ON`), and elsewhere
+graphs compile with TorchInductor's defaults. The patches are process-global, so compiling holds one lock
+(threads compile one after another) and every patch is undone when compiling raises.
 """
 
 from __future__ import annotations
@@ -13,6 +18,8 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import re
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -21,6 +28,21 @@ from torch import Tensor
 
 from torch_mppi.fastmath import as_numbers, register_lowering
 
+#: The private hooks of TorchInductor used for speed, each with the torch releases (major.minor) it was tested
+#: on. On any other release a hook is skipped and TorchInductor's own behaviour stands: graphs still compile,
+#: only without that optimisation. Add a release here once the compiled tests pass on it.
+TESTED_ON: dict[str, tuple[str, ...]] = {
+    "vec_isa": ("2.13",),  # _plain_vec_isa: patches torch._inductor.cpu_vec_isa.valid_vec_isa_list
+    "dtype_rules": ("2.13",),  # _dtype_rules_once: patches DtypePropagationOpsHandler.__init__
+    "direct_call": ("2.13",),  # direct_call: watches CompiledFxGraph.__call__, then calls its current_callable
+    "fastmath": ("2.13",),  # torch_mppi.fastmath.register_lowering: lowerings via torch._inductor.lowering
+    "cpp.vec_isa_ok": ("2.13",),  # the INDUCTOR_OPTIONS below but compile_threads (of long standing)
+    "max_fusion_size": ("2.13",),
+    "cpp.enable_loop_tail_vec": ("2.13",),
+    "cpp.enable_floating_point_contract_flag": ("2.13",),
+}
+TORCH_VERSION = ".".join(torch.__version__.split("+")[0].split(".")[:2])  # the running torch's major.minor
+
 INDUCTOR_OPTIONS = {
     "compile_threads": int(os.environ.get("TORCH_MPPI_COMPILE_THREADS", "1")),  # no worker pool to start
     "cpp.vec_isa_ok": True,  # trust the CPU's flags: no probe builds and probe processes on every start
@@ -28,6 +50,20 @@ INDUCTOR_OPTIONS = {
     "cpp.enable_loop_tail_vec": False,  # the last K % 16 samples by the scalar kernel: one code generation less
     "cpp.enable_floating_point_contract_flag": "fast",  # a * b + c as one FMA: a rollout chunk 0.9x as long
 }
+
+
+
+
+def hooks_enabled(version: str | None = None) -> frozenset[str]:
+    """The hooks of :data:`TESTED_ON` that apply on torch ``version`` (major.minor; default the running one)."""
+    version = TORCH_VERSION if version is None else version
+    if not isinstance(version, str) or not re.fullmatch(r"\d+\.\d+", version):
+        raise ValueError(f"version={version!r} is not accepted: a torch release as major.minor (e.g. '2.13') is")
+    return frozenset(name for name, versions in TESTED_ON.items() if version in versions)
+
+
+# TorchInductor's config and the classes patched here are process-global: one thread compiles at a time
+_LOCK = threading.RLock()
 
 
 @contextlib.contextmanager
@@ -39,6 +75,9 @@ def _plain_vec_isa():
     its list of usable instruction sets for the duration of our compiles (the compiled kernels' cache keys
     depend on it, so it must be the same in every process); any failure leaves it untouched.
     """
+    if "vec_isa" not in hooks_enabled():
+        yield
+        return
     try:
         from torch._inductor import cpu_vec_isa as isa
     except ImportError:  # pragma: no cover
@@ -76,6 +115,9 @@ def _dtype_rules_once():
     every loop body: a fifth of the compile time of a rollout chunk. The table does not change, so after the
     first build ``__init__`` is skipped; any failure leaves the class untouched.
     """
+    if "dtype_rules" not in hooks_enabled():
+        yield
+        return
     try:
         from torch._inductor.dtype_propagation import DtypePropagationOpsHandler as handler
     except ImportError:  # pragma: no cover
@@ -113,16 +155,20 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
     from torch.fx.experimental.proxy_tensor import make_fx
     from torch.fx.experimental.symbolic_shapes import ShapeEnv
 
-    register_lowering()  # torch_mppi::sin_cos_v1 and log_v1 as arithmetic fused into their consumers
-    with as_numbers() if numbers else contextlib.nullcontext():  # scalars become literals of the generated code
-        graph = make_fx(fn)(*example_inputs)
-    mode = FakeTensorMode(shape_env=ShapeEnv())
-    fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
-    options = {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "cpp.vec_isa_ok" or torch.device(
-        example_inputs[0].device).type == "cpu"}
-    with torch._inductor.config.patch(options), _plain_vec_isa(), _dtype_rules_once():
-        compiled = torch._inductor.compile(graph, fake)
-    return direct_call(compiled, example_inputs)
+    hooks = hooks_enabled()
+    cpu = torch.device(example_inputs[0].device).type == "cpu"
+    options = {k: v for k, v in INDUCTOR_OPTIONS.items()
+               if (k not in TESTED_ON or k in hooks) and (k != "cpp.vec_isa_ok" or cpu)}
+    with _LOCK:
+        # torch_mppi::sin_cos_v1 and log_v1 as arithmetic fused into their consumers (else torch.sin, ...)
+        fused = "fastmath" in hooks and register_lowering()
+        with as_numbers(fused) if numbers else contextlib.nullcontext():  # scalars: literals of the generated code
+            graph = make_fx(fn)(*example_inputs)
+        mode = FakeTensorMode(shape_env=ShapeEnv())
+        fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
+        with torch._inductor.config.patch(options), _plain_vec_isa(), _dtype_rules_once():
+            compiled = torch._inductor.compile(graph, fake)
+        return direct_call(compiled, example_inputs)
 
 
 def _same_outputs(a: Any, b: Any) -> bool:
@@ -149,22 +195,27 @@ def direct_call(compiled: Callable, example_inputs: list[Tensor]) -> Callable:
     same tensors' shapes, strides and values): where anything differs or is missing (another torch release, a
     graph whose outputs the wrappers rebuild), ``compiled`` itself is returned.
     """
+    if "direct_call" not in hooks_enabled():
+        return compiled
     try:
         from torch._inductor.output_code import CompiledFxGraph
     except ImportError:  # pragma: no cover - another torch release
         return compiled
     seen: list[tuple[Any, list[Any]]] = []
     original = CompiledFxGraph.__call__
+    thread = threading.get_ident()
 
     def watched(self, inputs):
-        seen.append((self, list(inputs)))
+        if threading.get_ident() == thread:  # (another thread's compiled graphs run meanwhile: not watched)
+            seen.append((self, list(inputs)))
         return original(self, inputs)
 
-    CompiledFxGraph.__call__ = watched
-    try:
-        expected = compiled(*example_inputs)
-    finally:
-        CompiledFxGraph.__call__ = original
+    with _LOCK:
+        CompiledFxGraph.__call__ = watched
+        try:
+            expected = compiled(*example_inputs)
+        finally:
+            CompiledFxGraph.__call__ = original
     if len(seen) != 1 or getattr(seen[0][0], "current_callable", None) is None:
         return compiled
     inner, given = seen[0][0].current_callable, seen[0][1]
