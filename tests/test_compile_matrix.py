@@ -3,8 +3,8 @@ noises and dtypes (user functions included), and gives the eager command's numbe
 
 The full product is too large to compile on a small machine, so the cases below are a covering design: every
 system, cost, controller, integrator, noise and dtype is in at least one case (checked by the first test),
-with small settings (32 samples, 8 steps in chunks of 4, two commands). ``system_noise_mppi`` is left out: it runs eagerly by
-design (``compilable = False``).
+with small settings (32 samples, 8 steps in chunks of 4, two commands). ``system_noise_mppi`` is left out: it
+runs eagerly by design (``compilable = False``).
 """
 
 import warnings
