@@ -52,8 +52,6 @@ INDUCTOR_OPTIONS = {
 }
 
 
-
-
 def hooks_enabled(version: str | None = None) -> frozenset[str]:
     """The hooks of :data:`TESTED_ON` that apply on torch ``version`` (major.minor; default the running one)."""
     version = TORCH_VERSION if version is None else version
@@ -202,7 +200,6 @@ def direct_call(compiled: Callable, example_inputs: list[Tensor]) -> Callable:
     except ImportError:  # pragma: no cover - another torch release
         return compiled
     seen: list[tuple[Any, list[Any]]] = []
-    original = CompiledFxGraph.__call__
     thread = threading.get_ident()
 
     def watched(self, inputs):
@@ -211,6 +208,7 @@ def direct_call(compiled: Callable, example_inputs: list[Tensor]) -> Callable:
         return original(self, inputs)
 
     with _LOCK:
+        original = CompiledFxGraph.__call__
         CompiledFxGraph.__call__ = watched
         try:
             expected = compiled(*example_inputs)
