@@ -191,7 +191,8 @@ def direct_call(compiled: Callable, example_inputs: list[Tensor]) -> Callable:
     The generated code is found by watching one call of ``compiled`` on ``example_inputs`` (its ``OutputCode``,
     a private class of TorchInductor) and used only where it returns exactly what the wrapped call returned (the
     same tensors' shapes, strides and values): where anything differs or is missing (another torch release, a
-    graph whose outputs the wrappers rebuild), ``compiled`` itself is returned.
+    graph whose outputs the wrappers rebuild), ``compiled`` itself is returned, as it is on a torch release not
+    in :data:`TESTED_ON`.
     """
     if "direct_call" not in hooks_enabled():
         return compiled
