@@ -149,7 +149,7 @@ def test_tasks_set_system_bounds_and_duration(task, system, u_max, duration):
 def test_smoke_benchmark_end_to_end_through_the_report(tmp_path):
     sweep = tmp_path / "smoke"
     run = subprocess.run([sys.executable, "-m", "torch_mppi.run", "-m", "+benchmark=smoke", f"hydra.sweep.dir={sweep}"],
-                         cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=150)  # fmt: skip
+                         cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=400)  # fmt: skip
     assert run.returncode == 0, run.stderr[-2000:]
     rep = subprocess.run([sys.executable, "-m", "torch_mppi.report", str(sweep)], cwd=tmp_path, env=env(),
                          capture_output=True, text=True, timeout=60)  # fmt: skip
@@ -159,8 +159,10 @@ def test_smoke_benchmark_end_to_end_through_the_report(tmp_path):
     for controller in ("mppi", "cem"):
         line = next(line for line in text.splitlines() if line.startswith(f"| {controller} |"))
         assert line.count("success ") == 2 and line.count("/4 [") == 2
-    metrics = json.loads(next(sweep.glob("*/metrics.json")).read_text())
-    assert metrics["episodes"] == 4 and metrics["duration"] == 1.0
+    jobs = [json.loads(p.read_text()) for p in sweep.glob("*/metrics.json")]
+    assert sum(job["successes"] for job in jobs) >= 12  # 15 of 16 on these seeds: both swing up in 4 s
+    metrics = jobs[0]
+    assert metrics["episodes"] == 4 and metrics["duration"] == 4.0
     for name in ("swingup_time_ci95", "time_upright", "peak_u", "control_rate", "control_hf_share", "ess_share"):
         assert name in metrics, name
     assert 0.0 < metrics["ess_share"] <= 1.0 and metrics["peak_u"] > 0.0

@@ -1,6 +1,6 @@
 # @package _global_
-# A quick end-to-end check of the benchmark pipeline: two controllers x two tasks, 4 episodes of 1 s, eager.
-# One second is shorter than the hold that success needs, so every cell reads 0/4: it checks the plumbing.
+# A quick end-to-end check of the benchmark pipeline: two controllers x two tasks, 4 episodes of 4 s, eager.
+# Four seconds are enough for the cart-pole and the pendulum to swing up and hold for the last second.
 #   python -m torch_mppi.run -m +benchmark=smoke && python -m torch_mppi.report multirun/benchmark/smoke/...
 controller:
   compile: false
@@ -8,7 +8,7 @@ controller:
 sim:
   episodes: 4
   seed: 1000
-  duration: 1.0
+  duration: 4.0
 recording:
   enabled: false
 progress: false
