@@ -97,10 +97,43 @@ def test_a_value_on_the_command_line_replaces_the_grids(tmp_path):
 
 def test_report_writes_the_expected_benchmark_md(sweep, tmp_path):
     result = report(sweep, tmp_path / "out")
-    assert [p.name for p in result["benchmark"]] == ["benchmark.md", "benchmark_samples.png"]
+    assert [p.name for p in result["benchmark"]] == ["benchmark.md", "benchmark_times.png", "benchmark_samples.png"]
     assert (tmp_path / "out" / "benchmark.md").read_text() == EXPECTED
     assert (tmp_path / "out" / "benchmark_samples.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (tmp_path / "out" / "report.md").is_file()  # the plain report is still written
+
+
+def _synthetic_sweep(root: Path, params: dict[str, str], jobs: list[tuple[list[str], dict]]) -> Path:
+    root.mkdir()
+    OmegaConf.save(OmegaConf.create({"hydra": {"sweeper": {"params": params}, "overrides": {"task": []}}}),
+                   root / "multirun.yaml")  # fmt: skip
+    for num, (overrides, metrics) in enumerate(jobs):
+        (root / str(num) / ".hydra").mkdir(parents=True)
+        OmegaConf.save(OmegaConf.create(overrides), root / str(num) / ".hydra" / "overrides.yaml")
+        (root / str(num) / "metrics.json").write_text(json.dumps(metrics))
+    return root
+
+
+def _png(path: Path) -> bool:
+    return path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_robustness_and_sensitivity_sweeps_get_their_figures(tmp_path):
+    times = {"per_episode": {"success": [True, True, False, True], "swingup_time": [2.0, 2.5, None, 3.0]}}
+    robust = _synthetic_sweep(tmp_path / "robust", {"controller": "mppi,cem", "+task": "cartpole",
+                                                    "sim.mismatch.relative": "0.0,0.3"}, [
+        ([f"controller={c}", "+task=cartpole", f"sim.mismatch.relative={r}"], {**ok(k, 4, 0.3, 1.0, 2.5), **times})
+        for c, r, k in [("mppi", "0.0", 4), ("mppi", "0.3", 3), ("cem", "0.0", 4), ("cem", "0.3", 1)]])  # fmt: skip
+    names = [p.name for p in report(robust)["benchmark"]]
+    assert names == ["benchmark.md", "benchmark_times.png", "benchmark_mismatch.png"]
+    assert all(_png(robust / n) for n in names[1:])
+    grid = [(lam, std) for lam in ("0.1", "1.0") for std in ("1.0", "3.0")]
+    sens = _synthetic_sweep(tmp_path / "sens", {"controller": "mppi", "+task": "acrobot20",
+                                                "controller.lambda_": "0.1,1.0", "noise.std": "1.0,3.0"}, [
+        (["controller=mppi", "+task=acrobot20", f"controller.lambda_={lam}", f"noise.std={std}"],
+         ok(i, 4, 0.0, 1.0, 3.0)) for i, (lam, std) in enumerate(grid)])  # fmt: skip
+    names = [p.name for p in report(sens)["benchmark"]]
+    assert names == ["benchmark.md", "benchmark_times.png", "benchmark_sensitivity.png"] and _png(sens / names[-1])
 
 
 def test_samples_to_solve_is_the_smallest_k_at_95_percent(sweep):

@@ -1,12 +1,15 @@
-"""The benchmark layout of a sweep (``conf/benchmark/``): ``benchmark.md`` and the success-vs-K figure.
+"""The benchmark layout of a sweep (``conf/benchmark/``): ``benchmark.md`` and its figures.
 
 A sweep that varies the controller and the task (``+task=`` or ``system=``) gets a controller x task table:
 each cell ``success k/n [lo-hi] · swing-up median [lo-hi] s`` (Wilson 95% interval of the success rate, and the
 bootstrap 95% interval of the median swing-up time over the successful episodes), one row per controller and
 per value of any other swept key. Jobs that failed, and grid points without a job folder (missing), are listed
 under the table. Where ``controller.num_samples`` is swept: "samples to solve" (the smallest K whose success
-rate reaches 95%) and ``benchmark_samples.png``, success against K with the Wilson interval as a band.
-Used by :func:`torch_mppi.report.report`; the rows are :func:`torch_mppi.report.collect`'s.
+rate reaches 95%). Figures: ``benchmark_times.png`` (box plots of the swing-up times) always; success against a
+swept K, mass mismatch or control noise with the Wilson interval as a band (``benchmark_samples.png``,
+``benchmark_mismatch.png``, ``benchmark_control_noise.png``); a lambda x noise std success heatmap
+(``benchmark_sensitivity.png``). Used by :func:`torch_mppi.report.report`; the rows are
+:func:`torch_mppi.report.collect`'s.
 """
 
 from __future__ import annotations
@@ -142,44 +145,134 @@ def write_markdown(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, 
     return path
 
 
-def plot_samples(rows: list[dict[str, Any]], keys: list[str], out: Path) -> Path:
-    """``benchmark_samples.png``: success rate against K (log axis), one panel per task, one line per controller
-    (and other swept setting), the Wilson 95% interval as a band; finished jobs only."""
+CURVE_KEYS = {  # a swept numeric key drawn as success against it: (figure name, axis label, log axis)
+    SAMPLES_KEY: ("samples", "samples K", True),
+    "sim.mismatch.relative": ("mismatch", "mass mismatch r (masses x (1 + r))", False),
+    "sim.control_noise_std": ("control_noise", "control noise std", False),
+}
+HEATMAP_KEYS = ("controller.lambda_", "noise.std")  # drawn as a success heatmap where both are swept
+
+
+def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tkey = task_key(keys)
-    series_keys = [k for k in keys if k not in (tkey, SAMPLES_KEY)]
-    tasks = list(dict.fromkeys(str(r.get(tkey)) for r in rows))
-    fig, axes = plt.subplots(1, len(tasks), figsize=(4.5 * len(tasks), 3.6), squeeze=False, constrained_layout=True)
-    for ax, task in zip(axes[0], tasks):
-        done = [r for r in rows if str(r.get(tkey)) == task and r["status"] == "ok" and r.get("success") is not None]
-        for series in dict.fromkeys(tuple(str(r.get(k)) for k in series_keys) for r in done):
-            pts = sorted((float(r[SAMPLES_KEY]), float(r["success"]), *(r.get("success_ci95") or (math.nan,) * 2))
-                         for r in done if tuple(str(r.get(k)) for k in series_keys) == series)  # fmt: skip
-            k, rate, lo, hi = zip(*pts)
-            (line,) = ax.plot(k, rate, "o-", label=" ".join(series))
-            ax.fill_between(k, lo, hi, color=line.get_color(), alpha=0.2)
-        ax.axhline(SOLVED, color="gray", linestyle=":", linewidth=1)
-        ax.set_xscale("log", base=2)
-        ks = sorted({float(r[SAMPLES_KEY]) for r in done})
-        ax.set_xticks(ks, [f"{k:g}" for k in ks])
-        ax.minorticks_off()
-        ax.set(title=task, xlabel="samples K", ylabel="success rate", ylim=(-0.02, 1.02))
-        ax.legend(fontsize=8)
-    path = out / "benchmark_samples.png"
+    return plt
+
+
+def _finished(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [r for r in rows if r["status"] == "ok" and r.get("success") is not None]
+
+
+def _panels(count: int, width: float, height: float) -> tuple[Any, list[Any]]:
+    """A figure of ``count`` panels, at most three a row; the panels in order (unused ones hidden)."""
+    cols = min(3, max(count, 1))
+    rows = -(-max(count, 1) // cols)
+    fig, axes = _pyplot().subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False,
+                                   constrained_layout=True)  # fmt: skip
+    flat = [ax for row in axes for ax in row]
+    for ax in flat[count:]:
+        ax.set_visible(False)
+    return fig, flat[: max(count, 1)]
+
+
+def _save(fig: Any, path: Path) -> Path:
     fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _pyplot().close(fig)
     return path
+
+
+def plot_curve(rows: list[dict[str, Any]], keys: list[str], xkey: str, out: Path) -> Path:
+    """``benchmark_<name>.png``: success rate against the swept ``xkey`` (:data:`CURVE_KEYS`), one panel per task,
+    one line per controller (and other swept setting), the Wilson 95% interval as a band; finished jobs only."""
+    name, label, log = CURVE_KEYS[xkey]
+    tkey = task_key(keys)
+    series_keys = [k for k in keys if k not in (tkey, xkey)]
+    done = _finished(rows)
+    tasks = list(dict.fromkeys(str(r.get(tkey)) for r in done)) or ["-"]
+    fig, axes = _panels(len(tasks), 4.5, 3.6)
+    for ax, task in zip(axes, tasks):
+        here = [r for r in done if str(r.get(tkey)) == task]
+        for series in dict.fromkeys(tuple(str(r.get(k)) for k in series_keys) for r in here):
+            pts = sorted((float(r[xkey]), float(r["success"]), *(r.get("success_ci95") or (math.nan,) * 2))
+                         for r in here if tuple(str(r.get(k)) for k in series_keys) == series)  # fmt: skip
+            x, rate, lo, hi = zip(*pts)
+            (line,) = ax.plot(x, rate, "o-", label=" ".join(series))
+            ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2)
+        if xkey == SAMPLES_KEY:
+            ax.axhline(SOLVED, color="gray", linestyle=":", linewidth=1)
+        xs = sorted({float(r[xkey]) for r in here})
+        if log:
+            ax.set_xscale("log", base=2)
+            ax.minorticks_off()
+        if xs:
+            ax.set_xticks(xs, [f"{x:g}" for x in xs])
+        ax.set(title=task, xlabel=label, ylabel="success rate", ylim=(-0.02, 1.02))
+        ax.legend(fontsize=8)
+    return _save(fig, out / f"benchmark_{name}.png")
+
+
+def plot_heatmap(rows: list[dict[str, Any]], keys: list[str], out: Path) -> Path:
+    """``benchmark_sensitivity.png``: success rate over the two :data:`HEATMAP_KEYS` (lambda x noise std), a
+    panel per controller and task (and other swept setting), each cell's k/n written in it; finished jobs only."""
+    plt = _pyplot()
+    ykey, xkey = HEATMAP_KEYS
+    panel_keys = [k for k in keys if k not in HEATMAP_KEYS]
+    done = _finished(rows)
+    panels = list(dict.fromkeys(tuple(str(r.get(k)) for k in panel_keys) for r in done)) or [()]
+    xs = sorted({float(r[xkey]) for r in done})
+    ys = sorted({float(r[ykey]) for r in done})
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False, constrained_layout=True)
+    image = None
+    for ax, panel in zip(axes[0], panels):
+        grid = [[math.nan] * len(xs) for _ in ys]
+        for r in done:
+            if tuple(str(r.get(k)) for k in panel_keys) == panel:
+                i, j = ys.index(float(r[ykey])), xs.index(float(r[xkey]))
+                grid[i][j] = float(r["success"])
+                n, k = r.get("episodes") or 1, r.get("successes", round(float(r["success"])))
+                ax.text(j, i, f"{k}/{n}", ha="center", va="center", fontsize=7)
+        image = ax.imshow(grid, origin="lower", vmin=0.0, vmax=1.0, cmap="viridis", aspect="auto")
+        ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+        ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+        ax.set(title=" ".join(panel), xlabel=xkey, ylabel=ykey)
+    if image is not None:
+        fig.colorbar(image, ax=list(axes[0]), label="success rate", shrink=0.9)
+    return _save(fig, out / "benchmark_sensitivity.png")
+
+
+def plot_swingup_times(rows: list[dict[str, Any]], keys: list[str], out: Path) -> Path:
+    """``benchmark_times.png``: box plots of the swing-up times of the successful episodes, one panel per task,
+    one box per controller (and other swept setting), the success count under each box; finished jobs only."""
+    tkey = task_key(keys)
+    line_keys = [k for k in keys if k != tkey]
+    done = _finished(rows)
+    tasks = list(dict.fromkeys(str(r.get(tkey)) for r in done)) or ["-"]
+    fig, axes = _panels(len(tasks), 4.2, 3.4)
+    for ax, task in zip(axes, tasks):
+        here = [r for r in done if str(r.get(tkey)) == task]
+        data, labels = [], []
+        for r in here:
+            per = r.get("per_episode") or {}
+            flags = per.get("success") or [bool(r.get("success"))]
+            times = per.get("swingup_time") or [r.get("swingup_time")]
+            data.append([float(t) for t, ok in zip(times, flags) if ok and t is not None and math.isfinite(t)])
+            labels.append(" ".join(str(r.get(k)) for k in line_keys) + f"\n{len(data[-1])}/{len(flags)}")
+        if data:
+            ax.boxplot(data, vert=False, widths=0.6)
+            ax.set_yticks(range(1, len(labels) + 1), labels, fontsize=7)
+        ax.set(title=task, xlabel="swing-up time of the successful episodes (s)")
+    return _save(fig, out / "benchmark_times.png")
 
 
 def write(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, list[str]], out: Path) -> list[Path]:
     """The benchmark's files for a sweep that varies the controller and the task (else nothing)."""
     if not rows or task_key(keys) is None:
         return []
-    written = [write_markdown(rows, keys, grid, out)]
-    if SAMPLES_KEY in keys:
-        written.append(plot_samples(rows, keys, out))
+    written = [write_markdown(rows, keys, grid, out), plot_swingup_times(rows, keys, out)]
+    written += [plot_curve(rows, keys, key, out) for key in CURVE_KEYS if key in keys]
+    if all(key in keys for key in HEATMAP_KEYS):
+        written.append(plot_heatmap(rows, keys, out))
     return written

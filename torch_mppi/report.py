@@ -32,7 +32,7 @@ METRICS = (
     "success", "swingup_time", "cost", "energy", "effort", "smoothness", "compute_ms_p50", "compute_ms_p95",
     "realtime_factor", "time_upright", "peak_u", "control_rate", "control_hf_share", "ess_share",
 )  # fmt: skip
-DETAILS = ("episodes", "successes", "success_ci95", "swingup_time_ci95")  # read for benchmark.md, not tabled
+DETAILS = ("episodes", "successes", "success_ci95", "swingup_time_ci95", "per_episode")  # for benchmark.md, not tabled
 
 
 def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
@@ -56,11 +56,13 @@ def sweep_grid(sweep_dir: Path) -> dict[str, list[str]]:
     hydra_node = OmegaConf.load(path).hydra
     params = OmegaConf.select(hydra_node, "sweeper.params", default=None)
     params = OmegaConf.to_container(params, resolve=False) if isinstance(params, DictConfig) else {}
-    items = [f"{k}={v}" for k, v in params.items()]
-    items += OmegaConf.to_container(hydra_node.overrides.task, resolve=False)
+    parser = OverridesParser.create()
     grid: dict[str, list[str]] = {}
-    for o in OverridesParser.create().parse_overrides(items):  # the command line's come last and win
+    for o in parser.parse_overrides([f"{k}={v}" for k, v in params.items()]):  # the grid, one value or more
         key = o.get_key_element().lstrip("+~")
+        grid[key] = list(o.sweep_string_iterator()) if o.is_sweep_override() else [o.get_value_element_as_str()]
+    for o in parser.parse_overrides(OmegaConf.to_container(hydra_node.overrides.task, resolve=False)):
+        key = o.get_key_element().lstrip("+~")  # the command line's come last and win
         if o.is_sweep_override():
             grid[key] = list(o.sweep_string_iterator())
         elif key in grid:  # a single value given on the command line replaces the grid's values
