@@ -261,7 +261,10 @@ def plot_swingup_times(rows: list[dict[str, Any]], keys: list[str], out: Path) -
             data.append([float(t) for t, ok in zip(times, flags) if ok and t is not None and math.isfinite(t)])
             labels.append(" ".join(str(r.get(k)) for k in line_keys) + f"\n{len(data[-1])}/{len(flags)}")
         if data:
-            ax.boxplot(data, vert=False, widths=0.6)
+            try:
+                ax.boxplot(data, orientation="horizontal", widths=0.6)
+            except TypeError:  # matplotlib before 3.10
+                ax.boxplot(data, vert=False, widths=0.6)
             ax.set_yticks(range(1, len(labels) + 1), labels, fontsize=7)
         ax.set(title=task, xlabel="swing-up time of the successful episodes (s)")
     return _save(fig, out / "benchmark_times.png")
