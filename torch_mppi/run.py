@@ -50,6 +50,7 @@ def _conf_dir() -> Path:
 
 CONF_DIR = _conf_dir()
 log = logging.getLogger(__name__)
+logging.getLogger("alembic").setLevel(logging.WARNING)  # the Optuna sweeper's database setup: one line per plugin
 log.addHandler(logging.NullHandler())  # silent unless the app (or a caller) configures logging
 
 
