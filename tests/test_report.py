@@ -109,3 +109,22 @@ def test_main(sweep, tmp_path, capsys):
     empty.mkdir()
     assert main([str(empty)]) == 1
     assert main([str(tmp_path / "missing")]) == 2
+
+
+def test_sweep_md_says_how_the_sweep_ran_without_a_machines_paths(tmp_path):
+    sweep = tmp_path / "multirun"
+    sweep.mkdir()
+    task = ["+benchmark=smoke", f"hydra.sweep.dir={tmp_path}/somewhere"]
+    OmegaConf.save(OmegaConf.create({"hydra": {"overrides": {"task": task}}}), sweep / "multirun.yaml")
+    for num, (commit, dirty, start, end) in enumerate([("a" * 40, False, "07:00:00", "07:02:00"),
+                                                        ("b" * 40, True, "07:02:00", "07:05:30")]):  # fmt: skip
+        make_job(sweep, num, [f"sim.seed={num}"], {"status": "ok", "success": True, "compile_seconds": 30.0})
+        manifest = {"git_commit": commit, "git_dirty": dirty, "cpu": "Some CPU", "cpu_count": 2, "torch_threads": 1,
+                    "device": "cpu", "packages": {"torch": "2.13.0", "python": "3.11"},
+                    "start_time": f"2026-01-01T{start}+00:00", "end_time": f"2026-01-01T{end}+00:00"}  # fmt: skip
+        (sweep / str(num) / "manifest.json").write_text(json.dumps(manifest))
+    text = report(sweep)["summary"].read_text()
+    assert "python -m torch_mppi.run -m +benchmark=smoke\n" in text and str(tmp_path) not in text
+    assert "aaaaaaaaaa (1 jobs)" in text and "bbbbbbbbbb with uncommitted changes (1 jobs)" in text
+    assert "Some CPU, 2 CPUs, 1 torch threads, cpu" in text and "torch 2.13.0" in text
+    assert "- wall time: 5.5 min" in text and "of which 1.0 min compiling" in text

@@ -13,7 +13,9 @@ a sweep of one job.
 from __future__ import annotations
 
 import argparse
+import collections
 import csv
+import datetime
 import json
 import math
 import os
@@ -265,6 +267,57 @@ def plot(rows: list[dict[str, Any]], key: str, out: Path) -> Path:
     return path
 
 
+def _when(stamp: Any) -> datetime.datetime | None:
+    try:
+        return datetime.datetime.fromisoformat(str(stamp))
+    except ValueError:
+        return None
+
+
+def write_summary(sweep_dir: Path, jobs: list[Path], out: Path) -> Path:
+    """``sweep.md``: how the sweep was run, from its ``multirun.yaml`` and the jobs' ``manifest.json``: the command
+    (without ``hydra.sweep.dir``), the code versions and packages, the CPU and threads, the first start and last
+    end, and the time spent compiling; no machine's paths."""
+    hydra_node = OmegaConf.load(sweep_dir / "multirun.yaml").hydra if (sweep_dir / "multirun.yaml").is_file() else None
+    given = OmegaConf.to_container(hydra_node.overrides.task, resolve=False) if hydra_node is not None else []
+    command = " ".join(["python -m torch_mppi.run -m", *(o for o in given if not o.startswith("hydra.sweep.dir="))])
+    manifests, compile_s = [], 0.0
+    for job in jobs:
+        for name, into in (("manifest.json", manifests), ("metrics.json", None)):
+            try:
+                data = json.loads((job / name).read_text())
+            except (OSError, json.JSONDecodeError):
+                continue
+            if into is not None:
+                into.append(data)
+            else:
+                compile_s += float(data.get("compile_seconds") or 0.0)
+    dirty = " with uncommitted changes"
+    commits = collections.Counter(str(m.get("git_commit", "?"))[:10] + (dirty if m.get("git_dirty") else "")
+                                  for m in manifests)  # fmt: skip
+    packages = manifests[0].get("packages", {}) if manifests else {}
+    if isinstance(packages, str):
+        packages = {}
+    starts = [t for t in (_when(m.get("start_time")) for m in manifests) if t]
+    ends = [t for t in (_when(m.get("end_time")) for m in manifests) if t]
+    lines = ["# Sweep", "", "```bash", command, "```", "",
+             f"- jobs: {len(jobs)} ({len(manifests)} with a manifest)",
+             "- code: " + ", ".join(f"{c} ({n} jobs)" for c, n in commits.most_common()),
+             "- packages: " + ", ".join(f"{k} {v}" for k, v in packages.items() if k in
+                                        ("python", "torch", "numpy", "hydra-core", "rerun-sdk")),  # fmt: skip
+             "- machine: " + ", ".join(sorted({f"{m.get('cpu')}, {m.get('cpu_count')} CPUs, {m.get('torch_threads')} "
+                                               f"torch threads, {m.get('device')}" for m in manifests})),  # fmt: skip
+             ]  # fmt: skip
+    if starts and ends:
+        wall = (max(ends) - min(starts)).total_seconds()
+        lines.append(f"- wall time: {wall / 60:.1f} min from the first job's start to the last job's end "
+                     f"({min(starts):%Y-%m-%d %H:%M} to {max(ends):%H:%M} UTC), of which {compile_s / 60:.1f} min "
+                     "compiling")
+    path = out / "sweep.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
 def report(sweep_dir: str | Path, out: str | Path | None = None) -> dict[str, Any]:
     """Write the tables and plots of a sweep into ``out`` (default: the sweep folder); returns what was written."""
     sweep_dir = Path(sweep_dir)
@@ -274,7 +327,9 @@ def report(sweep_dir: str | Path, out: str | Path | None = None) -> dict[str, An
     csv_path, md_path = write_tables(rows, keys, out)
     plots = [plot(rows, key, out) for key in keys] if rows else []
     bench = benchmark.write(rows, keys, sweep_grid(sweep_dir), out)
-    return {"rows": rows, "swept": keys, "csv": csv_path, "markdown": md_path, "plots": plots, "benchmark": bench}
+    summary = write_summary(sweep_dir, find_jobs(sweep_dir), out) if rows else None
+    return {"rows": rows, "swept": keys, "csv": csv_path, "markdown": md_path, "plots": plots, "benchmark": bench,
+            "summary": summary}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -290,7 +345,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"report: no job folders under {args.sweep_dir}", file=sys.stderr)
         return 1
     print(result["markdown"].read_text(), end="")
-    written = [*result["plots"], *result["benchmark"]]
+    written = [*result["plots"], *result["benchmark"], result["summary"]]
     print(f"wrote {result['csv']}, {result['markdown']}" + "".join(f", {p}" for p in written))
     return 0
 
