@@ -38,10 +38,14 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from torch_mppi import compile_cache
 from torch_mppi.controllers.base import state_tensors, use_compiled_engine
 from torch_mppi.inductor import compile_graph
 from torch_mppi.integrators import EVALUATIONS
 
+#: controller attributes that tracing a stage sets (the names of the diagnostics among the outputs), restored
+#: when a stage's graph is loaded from the persistent cache instead of traced
+TRACED_ATTRIBUTES = ("_diag_names",)
 CHUNK_EVALUATIONS = 10  # dynamics evaluations per compiled chunk of the rollout (compile time ~ chunk size)
 _warned = False
 
@@ -67,6 +71,12 @@ class CompiledFunction:
         self.graphs: dict[tuple, Callable] = {}
         self.compile_seconds = 0.0
         self.failed = False
+        self._owner: str | None | bool = False  # the fingerprint of fn (None: not cacheable), False: not yet
+
+    def _fingerprint(self) -> str | None:
+        if self._owner is False:
+            self._owner = _fingerprint_or_none(self.fn)
+        return self._owner  # type: ignore[return-value]
 
     def __call__(self, *args: Tensor) -> tuple[Tensor, ...]:
         if not self.failed and os.environ.get("TORCH_MPPI_COMPILE", "1") != "0":
@@ -76,13 +86,24 @@ class CompiledFunction:
                 graph = self.graphs.get(key)
                 if graph is None:
                     start = time.perf_counter()
-                    graph = self.graphs[key] = compile_graph(self.fn, list(args), self.numbers)
+                    graph = self.graphs[key] = compile_cache.lookup_or_compile(
+                        self._fingerprint, "function", list(args),
+                        lambda: compile_graph(self.fn, list(args), self.numbers), self.numbers)
                     self.compile_seconds += time.perf_counter() - start
                 return graph(*args)
             except Exception as exc:  # noqa: BLE001 - any failure to compile or run compiled code
                 self.failed = True
                 warn_once(exc)
         return self.fn(*args)
+
+
+def _fingerprint_or_none(obj: Any) -> str | None:
+    """:func:`torch_mppi.compile_cache.fingerprint` of ``obj``, ``None`` where it cannot be read (then its graphs
+    are compiled in every process)."""
+    try:
+        return compile_cache.fingerprint(obj)
+    except (compile_cache.Unkeyable, RecursionError):
+        return None
 
 
 def chunk_lengths(steps: int, evaluations: int, chunk: int | None = None) -> list[int]:
@@ -132,6 +153,22 @@ class CompiledEngine:
         self.failed = False
         self._key: tuple | None = None
         self._graphs: dict[Any, Callable] = {}
+        self._owner: str | None | bool = False  # the controller's fingerprint (None: not cacheable), False: not yet
+
+    def _fingerprint(self) -> str | None:
+        if self._owner is False:
+            self._owner = _fingerprint_or_none(self.controller)
+        return self._owner  # type: ignore[return-value]
+
+    def _traced(self) -> dict[str, Any]:
+        """What tracing a stage sets on the controller besides the graph (kept with a cached graph)."""
+        return {name: list(getattr(self.controller, name)) for name in TRACED_ATTRIBUTES
+                if isinstance(getattr(self.controller, name, None), list)}
+
+    def _restore(self, traced: Any) -> None:
+        for name, value in (traced or {}).items():
+            if name in TRACED_ATTRIBUTES and value:
+                setattr(self.controller, name, list(value))
 
     @property
     def active(self) -> bool:
@@ -156,7 +193,9 @@ class CompiledEngine:
         graph = self._graphs.get(name)
         if graph is None:
             start = time.perf_counter()
-            graph = compile_graph(_positional(fn, len(inputs)), inputs)
+            graph = compile_cache.lookup_or_compile(
+                self._fingerprint, name, inputs, lambda: compile_graph(_positional(fn, len(inputs)), inputs),
+                traced=self._traced, restore=self._restore)
             self.compile_seconds += time.perf_counter() - start
             self._graphs[name] = graph
         return graph(*inputs)
@@ -166,7 +205,7 @@ class CompiledEngine:
         key = (x.shape, x.dtype, x.device, draws[0].shape, draws[0].dtype, c.State,
                *(t.shape for t in state_tensors(state)), *c.compile_key())
         if self._key is None or not _same(key, self._key):
-            self._key, self._graphs = key, {}
+            self._key, self._graphs, self._owner = key, {}, False
 
         # (the traced functions carry no annotations: a string annotation in a graph defeats the caches)
         def sample(*inputs):

@@ -185,7 +185,7 @@ def direct_call(compiled: Callable, example_inputs: list[Tensor]) -> Callable:
     def call(*inputs: Tensor) -> tuple[Tensor, ...]:
         return inner([*lifted, *inputs])
 
-    call.wrapped = compiled  # type: ignore[attr-defined]
+    call.wrapped, call.inner, call.lifted = compiled, inner, lifted  # type: ignore[attr-defined]
     return call
 
 

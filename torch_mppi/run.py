@@ -31,7 +31,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from torch_mppi import checkpoint, outputs
+from torch_mppi import checkpoint, compile_cache, outputs
 from torch_mppi.build import Built, ConfigError, build
 from torch_mppi.jobs import run_in_child
 from torch_mppi.metrics import aggregate, evaluate, evaluate_reach
@@ -192,6 +192,7 @@ def run(
         kept_plan_count=episode.kept_plan_count,
         compiled=bool(built.controller.compiled),  # false where compile was asked for and failed (eager instead)
         compile_seconds=episode.compile_seconds,  # left out of compute_ms_* and realtime_factor
+        compile_cache=dict(compile_cache.stats),  # graphs loaded from / written to the persistent cache
         max_tip_height=float(built.model.tip_height(episode.states).max()),
         upright_tip_height=built.model.max_tip_height,
     )

@@ -1,0 +1,591 @@
+"""Compiled graphs kept across processes: a warm start loads them without tracing or TorchInductor.
+
+TorchInductor's own on-disk caches (FX graph, AOTAutograd) still trace the function and run much of the
+compiler's pipeline in every new process (seconds on a small CPU, most of it importing the compiler). This
+module keeps what the compiler finally produced for one graph, its generated Python wrapper (the ``call``
+function that allocates the outputs and calls the kernels) and its compiled C++ kernels, in a folder of its own
+per graph, and loads them directly in a later process.
+
+An entry is found by a key (:func:`graph_key`) that covers everything the generated code depends on: the
+object that is traced, by value (:func:`fingerprint`: a controller's settings, its model's and cost's
+parameters and tensors, the code of the functions it holds), the stage's name, the inputs' shapes, strides,
+dtypes and devices, and the environment (:func:`environment_key`: the torch and Python versions, the CPU's
+instruction sets, the thread count, the compiler options, the source of this package). Anything the
+fingerprint cannot read (an object of an unknown C type) keeps the graph out of the cache: it is compiled
+as before.
+
+An entry is written to a temporary folder, loaded back and called on the example inputs, and kept only where
+it returns exactly what the compiler's own code returned; every file's SHA-256 is checked when it is loaded.
+An entry that cannot be read or used (a file deleted or damaged) gives one warning, is removed, and the graph
+is compiled again.
+
+The folder is ``$TORCH_MPPI_CACHE_DIR`` where set (``off``, ``0`` or an empty value: no persistent cache), else
+``$XDG_CACHE_HOME/torch_mppi`` or ``~/.cache/torch_mppi``; removing it (or ``python -m torch_mppi.compile_cache
+--clear``) clears it.
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+import hashlib
+import importlib
+import importlib.util
+import json
+import logging
+import os
+import platform
+import re
+import shutil
+import sys
+import types
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import Tensor
+
+FORMAT = 1  # of an entry's files; part of every key
+CACHE_ENV = "TORCH_MPPI_CACHE_DIR"
+_OFF = ("", "0", "off", "none", "false", "no")
+_PACKAGE = Path(__file__).resolve().parent
+
+#: this process's counts: graphs loaded from the cache, looked up and not found, written to it
+log = logging.getLogger(__name__)
+stats = {"hits": 0, "misses": 0, "stored": 0, "refused": 0, "removed": 0}
+
+
+def cache_root() -> Path | None:
+    """The cache folder (``None``: the persistent cache is off)."""
+    value = os.environ.get(CACHE_ENV)
+    if value is not None:
+        return None if value.strip().lower() in _OFF else Path(value).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "torch_mppi"
+
+
+def _graphs_dir(root: Path) -> Path:
+    return root / f"compiled-v{FORMAT}"
+
+
+# -- keys -------------------------------------------------------------------------------------------------
+class Unkeyable(TypeError):
+    """An object whose value :func:`fingerprint` cannot read: a graph traced from it is not cached."""
+
+
+#: attributes that only remember intermediate results (:func:`torch_mppi.systems.base.per_state`): not values
+MEMOS = frozenset({"_per_state"})
+_PLAIN = (type(None), bool, int, float, complex, str, bytes)
+_NAMED = (torch.dtype, torch.device, torch.Size, torch.layout, torch.memory_format)
+_OWN_MODULES = ("torch_mppi", "torch", "builtins", "typing", "collections", "dataclasses", "abc", "enum")
+
+
+def _own(module: str | None) -> bool:
+    """Whether ``module`` is this package, torch or the standard library's core: its code is covered by
+    :func:`environment_key` (the package's source, torch's version)."""
+    return bool(module) and module.split(".")[0] in _OWN_MODULES
+
+
+def _code(h: Any, code: types.CodeType) -> None:
+    h.update(b"code:" + code.co_code)
+    h.update(repr((code.co_names, code.co_varnames, code.co_freevars, code.co_cellvars, code.co_argcount,
+                   code.co_kwonlyargcount, code.co_flags)).encode())
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            _code(h, const)
+        else:
+            h.update(f"{type(const).__name__}:{const!r};".encode())
+
+
+def _names_of(code: types.CodeType) -> set[str]:
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            names |= _names_of(const)
+    return names
+
+
+class _Fingerprint:
+    def __init__(self) -> None:
+        self.h = hashlib.sha256()
+        self.memo: dict[int, int] = {}
+        self.keep: list[Any] = []  # alive while walking, so that an id is not reused
+
+    def token(self, text: str) -> None:
+        self.h.update(text.encode() + b";")
+
+    def feed(self, obj: Any) -> None:  # noqa: C901 - one case per kind of object
+        t = type(obj)
+        if t in _PLAIN:
+            self.token(f"{t.__name__}:{obj!r}")
+            return
+        if t in _NAMED:
+            self.token(f"{t.__name__}:{obj!r}")
+            return
+        seen = self.memo.get(id(obj))
+        if seen is not None:
+            self.token(f"@{seen}")
+            return
+        self.memo[id(obj)] = len(self.memo)
+        self.keep.append(obj)
+        if isinstance(obj, Tensor):
+            self.tensor(obj)
+        elif isinstance(obj, (list, tuple)):
+            self.token(f"{t.__module__}.{t.__qualname__}[{len(obj)}")
+            for item in obj:
+                self.feed(item)
+            if hasattr(obj, "__dict__"):  # a named tuple's subclass with attributes
+                self.attributes(obj)
+        elif isinstance(obj, dict):
+            self.token(f"{t.__module__}.{t.__qualname__}{{{len(obj)}")
+            for k, v in obj.items():
+                self.feed(k)
+                self.feed(v)
+        elif isinstance(obj, (set, frozenset)):
+            parts = []
+            for item in obj:
+                sub = _Fingerprint()
+                sub.feed(item)
+                parts.append(sub.h.hexdigest())
+            self.token(f"set:{','.join(sorted(parts))}")
+        elif isinstance(obj, types.FunctionType):
+            self.function(obj)
+        elif isinstance(obj, types.MethodType):
+            self.token("method")
+            self.feed(obj.__func__)
+            self.feed(obj.__self__)
+        elif isinstance(obj, functools.partial):
+            self.token("partial")
+            self.feed(obj.func)
+            self.feed(obj.args)
+            self.feed(obj.keywords)
+        elif isinstance(obj, type):
+            self.cls(obj)
+        elif isinstance(obj, types.ModuleType):
+            self.token(f"module:{obj.__name__}")
+        elif isinstance(obj, enum.Enum):
+            self.token(f"enum:{t.__module__}.{t.__qualname__}.{obj.name}")
+        elif isinstance(obj, (types.BuiltinFunctionType, types.MethodWrapperType, types.WrapperDescriptorType,
+                              types.MethodDescriptorType)):
+            self.token(f"builtin:{getattr(obj, '__module__', None)}.{getattr(obj, '__qualname__', obj)!r}")
+            owner = getattr(obj, "__self__", None)
+            if owner is not None and not isinstance(owner, types.ModuleType):
+                self.feed(owner)
+        elif t.__module__.startswith("torch._ops") or isinstance(obj, torch.Generator):
+            self.token(f"{t.__qualname__}:{obj}")  # an operator; a generator's state is drawn eagerly
+        elif isinstance(obj, (property, staticmethod, classmethod)):
+            for part in ("fget", "fset", "__func__"):
+                if hasattr(obj, part):
+                    self.feed(getattr(obj, part))
+        elif hasattr(obj, "__dict__") or hasattr(t, "__slots__"):
+            self.cls(t)
+            self.attributes(obj)
+        else:
+            raise Unkeyable(f"cannot key a graph on a {t.__module__}.{t.__qualname__}")
+
+    def tensor(self, x: Tensor) -> None:
+        if x.layout != torch.strided or x.is_quantized or type(x) not in (Tensor, torch.nn.Parameter):
+            raise Unkeyable(f"cannot key a graph on a {type(x).__name__} of layout {x.layout}")
+        x = x.detach()
+        self.token(f"tensor:{x.dtype}:{tuple(x.shape)}:{x.stride()}:{x.device}:{x.requires_grad}")
+        data = torch.empty(x.numel(), dtype=x.dtype).copy_(x.to("cpu").reshape(-1))  # dense, whatever the strides
+        if data.numel():
+            self.h.update(data.view(torch.uint8).numpy().tobytes())
+
+    def function(self, fn: types.FunctionType) -> None:
+        self.token(f"function:{fn.__module__}.{fn.__qualname__}")
+        _code(self.h, fn.__code__)
+        self.feed(fn.__defaults__)
+        self.feed(fn.__kwdefaults__)
+        for cell in fn.__closure__ or ():
+            try:
+                value = cell.cell_contents
+            except ValueError:  # an empty cell
+                self.token("empty cell")
+                continue
+            self.feed(value)
+        # the module-level values the code reads (the package's own modules are covered by their source)
+        if not _own(fn.__module__):
+            glob = fn.__globals__
+            for name in sorted(_names_of(fn.__code__)):
+                if name in glob:
+                    self.token(f"global:{name}")
+                    value = glob[name]
+                    if isinstance(value, types.ModuleType):
+                        self.token(f"module:{value.__name__}")
+                    else:
+                        self.feed(value)
+
+    def cls(self, cls: type) -> None:
+        self.token(f"class:{cls.__module__}.{cls.__qualname__}")
+        for base in cls.__mro__:
+            if base is object or _own(base.__module__):
+                continue
+            self.token(f"base:{base.__module__}.{base.__qualname__}")  # a class of its user's: its code
+            for name, value in sorted(vars(base).items()):
+                code = isinstance(value, (types.FunctionType, property, staticmethod, classmethod))
+                if code or type(value) in _PLAIN:
+                    self.token(f"member:{name}")
+                    self.feed(value)
+
+    def attributes(self, obj: Any) -> None:
+        skip = getattr(type(obj), "RUNTIME", frozenset())  # a controller's state while it runs: not a setting
+        skip = (skip if isinstance(skip, (set, frozenset)) else frozenset()) | MEMOS
+        values = dict(getattr(obj, "__dict__", {}))
+        for klass in type(obj).__mro__:
+            for slot in getattr(klass, "__slots__", ()) if not isinstance(getattr(klass, "__slots__", ()), str) \
+                    else (klass.__slots__,):
+                if slot not in ("__dict__", "__weakref__") and hasattr(obj, slot):
+                    values.setdefault(slot, getattr(obj, slot))
+        for name in sorted(values):
+            if name in skip:
+                continue
+            self.token(f"attr:{name}")
+            self.feed(values[name])
+
+
+def fingerprint(obj: Any) -> str:
+    """A SHA-256 of ``obj``'s value: its type, attributes, tensors' contents, functions' code and the values they
+    hold (closures, defaults and, outside this package, the module-level values they read).
+
+    Raises:
+        Unkeyable: ``obj`` holds something whose value cannot be read (a graph traced from it is not cached).
+    """
+    walk = _Fingerprint()
+    walk.feed(obj)
+    return walk.h.hexdigest()
+
+
+def _cpu_flags() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                if line.startswith(("flags", "Features")):
+                    return " ".join(sorted(line.split(":", 1)[1].split()))
+    except OSError:
+        pass
+    return platform.processor()
+
+
+@functools.cache
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for path in sorted(_PACKAGE.rglob("*.py")):
+        h.update(path.relative_to(_PACKAGE).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+@functools.cache
+def _static_environment() -> str:
+    from torch_mppi.inductor import INDUCTOR_OPTIONS
+
+    parts = {
+        "format": FORMAT,
+        "torch": torch.__version__,
+        "torch_git": getattr(torch.version, "git_version", None),
+        "python": sys.version,
+        "cache_tag": sys.implementation.cache_tag,
+        "machine": platform.machine(),
+        "system": platform.system(),
+        "cpu": _cpu_flags(),
+        "source": _source_hash(),
+        "options": {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "compile_threads"},
+    }
+    return json.dumps(parts, sort_keys=True, default=str)
+
+
+def environment_key() -> str:
+    """What every graph's generated code depends on besides its own function and inputs."""
+    env = sorted((k, v) for k, v in os.environ.items() if (k.startswith("TORCHINDUCTOR_") or k.startswith(
+        "TORCH_MPPI_")) and k not in (CACHE_ENV, "TORCHINDUCTOR_CACHE_DIR", "TORCH_MPPI_COMPILE_THREADS"))
+    dynamic = (torch.get_num_threads(), str(torch.get_default_dtype()),
+               torch.are_deterministic_algorithms_enabled(), env)
+    return _static_environment() + repr(dynamic)
+
+
+def graph_key(owner: str, name: Any, inputs: list[Tensor], numbers: bool = True) -> str:
+    """The key of one graph: ``owner`` (a :func:`fingerprint` of what is traced), the graph's ``name`` within
+    it, the inputs' shapes, strides, dtypes and devices, and :func:`environment_key`."""
+    signature = [(tuple(t.shape), t.stride(), str(t.dtype), str(t.device)) for t in inputs]
+    text = repr((environment_key(), owner, repr(name), bool(numbers), signature))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+# -- loading ------------------------------------------------------------------------------------------------
+class _Lazy:
+    """A name the generated code imports from TorchInductor, imported only when it is used (the generated
+    wrapper imports a few helpers that a plain call never touches)."""
+
+    def __init__(self, module: str, name: str) -> None:
+        self._where = (module, name)
+
+    def _get(self) -> Any:
+        module, name = self._where
+        return getattr(importlib.import_module(module), name)
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self._get()(*args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._get(), name)
+
+
+def _load_kernel(path: Path, name: str) -> Callable:
+    """The ``kernel`` function of a compiled kernel (a Python extension module built by TorchInductor)."""
+    os.environ["_TORCHINDUCTOR_PYOBJECT_TENSOR_DATA_PTR"] = str(
+        torch._C._dynamo.guards._torchinductor_pyobject_tensor_data_ptr  # type: ignore[attr-defined]
+    )
+    module_name = f"{name}.kernel"  # the extension's init function is PyInit_kernel
+    module = sys.modules.get(module_name)
+    if module is None:
+        spec = importlib.util.spec_from_file_location(module_name, str(path))
+        if spec is None or spec.loader is None:
+            raise ImportError(f"cannot load {path}")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules[module_name] = module
+    return module.kernel
+
+
+class _Kernels:
+    """Stands for TorchInductor's ``AsyncCompile`` in a cached wrapper: the wrapper's kernels, in the order
+    they are defined, are the entry's compiled files."""
+
+    def __init__(self, folder: Path, files: list[str], prefix: str) -> None:
+        self.folder, self.files, self.prefix, self.next = folder, files, prefix, 0
+
+    def __call__(self) -> _Kernels:  # ``async_compile = AsyncCompile()``
+        return self
+
+    def cpp_pybinding(self, argtypes: Any, source: str) -> Callable:
+        if self.next >= len(self.files):
+            raise ValueError("the wrapper defines more kernels than the entry holds")
+        i, self.next = self.next, self.next + 1
+        return _load_kernel(self.folder / self.files[i], f"{self.prefix}_{i}")
+
+    def wait(self, scope: Any) -> None:
+        if self.next != len(self.files):
+            raise ValueError("the wrapper defines fewer kernels than the entry holds")
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _load_entry(folder: Path, key: str) -> Callable:
+    meta = json.loads((folder / "meta.json").read_text())
+    if meta.get("format") != FORMAT or meta.get("key") != key:
+        raise ValueError("the entry is for another key")
+    for name, digest in meta["files"].items():
+        if _sha256(folder / name) != digest:
+            raise ValueError(f"{name} is damaged (its SHA-256 differs)")
+    source = (folder / "wrapper.py").read_text()
+    kernels = _Kernels(folder, meta["kernels"], f"torch_mppi_cached_{key[:20]}_{folder.name[-8:]}")
+    namespace: dict[str, Any] = {"__name__": f"torch_mppi_cached_{key[:20]}", "__file__": str(folder / "wrapper.py"),
+                                 "_AsyncCompile": kernels, "_Lazy": _Lazy}
+    exec(compile(source, str(folder / "wrapper.py"), "exec"), namespace)  # noqa: S102 - our own stored entry
+    inner = namespace["call"]
+    lifted: list[Tensor] = []
+    if meta.get("constants"):
+        lifted = list(torch.load(folder / "constants.pt", weights_only=True))
+        if len(lifted) != meta["constants"]:
+            raise ValueError("constants.pt holds another number of tensors")
+
+    def call(*inputs: Tensor) -> tuple[Tensor, ...]:
+        return inner([*lifted, *inputs])
+
+    call.cache_entry, call.extra = folder, meta.get("extra")  # type: ignore[attr-defined]
+    return call
+
+
+def _warn(message: str) -> None:
+    warnings.warn(f"torch_mppi: {message}", RuntimeWarning, stacklevel=4)
+
+
+def load(key: str | None) -> Callable | None:
+    """The cached graph of ``key`` as a function of its inputs (a tuple of tensors out), or ``None`` where there
+    is none (a miss) or the cache is off. An entry that cannot be used is removed with a warning."""
+    root = cache_root()
+    if key is None or root is None:
+        return None
+    folder = _graphs_dir(root) / key[:2] / key
+    if not (folder / "meta.json").is_file():
+        stats["misses"] += 1
+        if folder.exists():  # a damaged entry (its meta.json is gone)
+            shutil.rmtree(folder, ignore_errors=True)
+            stats["removed"] += 1
+            _warn(f"the compile cache entry {folder} is incomplete; it was removed and the graph is compiled again")
+        return None
+    try:
+        found = _load_entry(folder, key)
+    except Exception as exc:  # noqa: BLE001 - any damage: compile again
+        shutil.rmtree(folder, ignore_errors=True)
+        stats["misses"] += 1
+        stats["removed"] += 1
+        _warn(f"the compile cache entry {folder} could not be used ({type(exc).__name__}: {exc}); it was removed "
+              "and the graph is compiled again")
+        return None
+    stats["hits"] += 1
+    return found
+
+
+# -- storing ------------------------------------------------------------------------------------------------
+_IMPORT = re.compile(r"^from (torch\._inductor[\w.]*) import (.+)$")
+_KERNEL = re.compile(r"^(\w+) = async_compile\.(\w+)\(")
+
+
+def _wrapper_source(source: str) -> tuple[str, list[str]]:
+    """The generated wrapper's source with TorchInductor's imports made lazy (``AsyncCompile`` replaced by the
+    entry's kernels), and the names of its kernels in order. Raises ``ValueError`` on anything unexpected."""
+    lines, kernels = [], []
+    for line in source.splitlines():
+        match = _IMPORT.match(line)
+        if match:
+            module = match.group(1)
+            for part in match.group(2).split(","):
+                words = part.split()
+                if len(words) == 1:
+                    name = alias = words[0]
+                elif len(words) == 3 and words[1] == "as":
+                    name, alias = words[0], words[2]
+                else:
+                    raise ValueError(f"an import the cache does not know: {line!r}")
+                if name == "AsyncCompile":
+                    lines.append(f"{alias} = _AsyncCompile")
+                else:
+                    lines.append(f"{alias} = _Lazy({module!r}, {name!r})")
+            continue
+        if line.startswith("import torch._inductor"):
+            raise ValueError(f"an import the cache does not know: {line!r}")
+        kernel = _KERNEL.match(line)
+        if kernel:
+            if kernel.group(2) != "cpp_pybinding":
+                raise ValueError(f"a kind of kernel the cache does not know: {kernel.group(2)}")
+            kernels.append(kernel.group(1))
+        lines.append(line)
+    if "_AsyncCompile" not in "\n".join(lines) and kernels:
+        raise ValueError("the wrapper does not build its kernels with AsyncCompile")
+    return "\n".join(lines) + "\n", kernels
+
+
+def _clone(inputs: list[Tensor]) -> list[Tensor]:
+    return [t.clone() for t in inputs]
+
+
+def store(key: str | None, graph: Callable, inputs: list[Tensor], extra: Any = None) -> bool:
+    """Keep the compiled ``graph`` (what :func:`torch_mppi.inductor.compile_graph` returned) under ``key``.
+
+    Only a graph whose generated code is called directly (``graph.inner``) can be kept. The entry is written to
+    a temporary folder, loaded back and called on ``inputs``, and kept where it returns exactly what ``graph``
+    returns; returns whether it was kept (never raises: the cache is only ever an optimisation). ``extra``
+    (JSON) is kept with it: what tracing the graph left behind besides the graph (``graph.extra`` when loaded).
+    """
+    root = cache_root()
+    inner, lifted = getattr(graph, "inner", None), getattr(graph, "lifted", None)
+    if key is None or root is None or inner is None or lifted is None:
+        return False
+    final = _graphs_dir(root) / key[:2] / key
+    temp = final.with_name(f"{key}.tmp-{os.getpid()}")
+    try:
+        from torch_mppi.inductor import _same_outputs
+
+        glob = getattr(getattr(inner, "__func__", inner), "__globals__", {})
+        source_path = glob.get("__file__")
+        if not source_path or not Path(source_path).is_file():
+            raise ValueError("the generated wrapper's source is not found")
+        source, names = _wrapper_source(Path(source_path).read_text())
+        libraries = []
+        for name in names:
+            owner = getattr(glob.get(name), "__self__", None)  # the kernel's extension module
+            path = getattr(owner, "__file__", None)
+            if not path or not Path(path).is_file():
+                raise ValueError(f"the compiled file of kernel {name} is not found")
+            libraries.append(Path(path))
+        shutil.rmtree(temp, ignore_errors=True)
+        temp.mkdir(parents=True)
+        (temp / "wrapper.py").write_text(source)
+        files = ["wrapper.py"]
+        kernel_files = []
+        for i, path in enumerate(libraries):
+            target = f"kernel{i}{path.suffix}"
+            shutil.copyfile(path, temp / target)
+            kernel_files.append(target)
+        files += kernel_files
+        if lifted:
+            torch.save([t.detach().clone() for t in lifted], temp / "constants.pt")
+            files.append("constants.pt")
+        meta = {"format": FORMAT, "key": key, "torch": torch.__version__, "kernels": kernel_files,
+                "constants": len(lifted), "inputs": len(inputs), "extra": extra,
+                "files": {f: _sha256(temp / f) for f in files}}
+        (temp / "meta.json").write_text(json.dumps(meta, indent=1))
+        expected = graph(*_clone(inputs))
+        loaded = _load_entry(temp, key)
+        if not _same_outputs(tuple(loaded(*_clone(inputs))), tuple(expected)):
+            raise ValueError("the loaded entry returns other numbers than the compiled graph")
+        final.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            temp.rename(final)
+        except OSError:  # another process stored it first
+            shutil.rmtree(temp, ignore_errors=True)
+        stats["stored"] += 1
+        return True
+    except Exception:  # noqa: BLE001 - not cacheable: the graph still runs, compiled in this process
+        shutil.rmtree(temp, ignore_errors=True)
+        stats["refused"] += 1
+        return False
+
+
+def lookup_or_compile(owner: Callable[[], str | None], name: Any, inputs: list[Tensor],
+                      compile: Callable[[], Callable], numbers: bool = True,
+                      traced: Callable[[], Any] | None = None, restore: Callable[[Any], None] | None = None
+                      ) -> Callable:
+    """The graph ``name`` of ``owner()`` (a fingerprint, ``None``: not cacheable) from the cache, else
+    ``compile()`` stored in the cache. ``traced()`` (JSON) is what tracing left behind besides the graph,
+    stored with it and handed to ``restore`` when the graph is loaded instead."""
+    key = None
+    if cache_root() is not None:
+        fp = owner()
+        key = None if fp is None else graph_key(fp, name, inputs, numbers)
+    graph = load(key)
+    log.debug("graph %r: key %s, %s", name, key, "loaded" if graph is not None else "not cached")
+    if graph is not None:
+        if restore is not None:
+            restore(graph.extra)  # type: ignore[attr-defined]
+        return graph
+    graph = compile()
+    if key is not None:
+        store(key, graph, inputs, traced() if traced is not None else None)
+    return graph
+
+
+def clear(root: Path | None = None) -> Path | None:
+    """Remove the cache's compiled graphs (the folder of :func:`cache_root`); returns the folder."""
+    root = cache_root() if root is None else root
+    if root is not None:
+        shutil.rmtree(_graphs_dir(root), ignore_errors=True)
+    return root
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m torch_mppi.compile_cache [--clear]``: print the cache folder and its size; ``--clear``
+    removes the compiled graphs."""
+    argv = sys.argv[1:] if argv is None else argv
+    root = cache_root()
+    if root is None:
+        print(f"the persistent compile cache is off ({CACHE_ENV}={os.environ.get(CACHE_ENV)!r})")
+        return 0
+    if "--clear" in argv:
+        clear(root)
+        print(f"cleared {_graphs_dir(root)}")
+        return 0
+    folder = _graphs_dir(root)
+    entries = [p for p in folder.glob("*/*") if (p / "meta.json").is_file()] if folder.is_dir() else []
+    size = sum(f.stat().st_size for p in entries for f in p.iterdir() if f.is_file())
+    print(f"{folder}: {len(entries)} compiled graphs, {size / 1e6:.1f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
