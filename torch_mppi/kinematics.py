@@ -11,7 +11,8 @@ planar arm point along ``+x``. Forward kinematics then gives world positions, an
 The cart-pole and acrobot URDFs are generated from the system's own parameters (:func:`urdf_for`), so the
 drawn links always match the simulated ones; arm URDFs ship in ``torch_mppi/urdf/``.
 
-pytorch-kinematics is imported when a :class:`Kinematics` is built (it adds about a second to an import).
+pytorch-kinematics is imported when a :class:`Kinematics` is built (without executing ``matplotlib.pyplot``,
+which it imports for its inverse kinematics: :func:`_pytorch_kinematics`).
 It parses URDF origins in float32, so link offsets carry a relative rounding of about 1e-7 even when the
 chain is evaluated in float64.
 """
@@ -203,6 +204,50 @@ class Visual:
     rgba: tuple[float, float, float, float]
 
 
+def _pytorch_kinematics():
+    """``pytorch_kinematics``, imported without its inverse-kinematics module (unused here): that module imports
+    matplotlib's pyplot, most of the package's import time. Its names stay reachable: the first access to one
+    (``pytorch_kinematics.PseudoInverseIK``) imports it. Where anything differs, the package is imported as is."""
+    import importlib
+    import sys
+    import types
+
+    if "pytorch_kinematics" in sys.modules:
+        return sys.modules["pytorch_kinematics"]
+    name = "pytorch_kinematics.ik"
+    stub = types.ModuleType(name)
+    stub.__all__ = []
+    sys.modules[name] = stub
+    try:
+        import pytorch_kinematics as pk
+    except Exception:  # noqa: BLE001 - import it as it is
+        sys.modules.pop("pytorch_kinematics", None)
+        sys.modules.pop(name, None)
+        import pytorch_kinematics as pk
+
+        return pk
+    finally:
+        if sys.modules.get(name) is stub:
+            del sys.modules[name]
+    if pk.__dict__.get("ik") is stub:
+        del pk.ik
+
+    def __getattr__(attr: str):  # the inverse kinematics, imported at its first use
+        if attr.startswith("__"):
+            raise AttributeError(attr)
+        ik = importlib.import_module(name)
+        if attr == "ik":
+            return ik
+        try:
+            return getattr(ik, attr)
+        except AttributeError:
+            raise AttributeError(f"module 'pytorch_kinematics' has no attribute {attr!r}") from None
+
+    if "__getattr__" not in pk.__dict__:
+        pk.__getattr__ = __getattr__
+    return pk
+
+
 class Kinematics:
     """Batched forward kinematics of a serial URDF chain, through a pytorch-kinematics ``SerialChain``.
 
@@ -222,8 +267,7 @@ class Kinematics:
         dtype: torch.dtype | None = None,
         device: torch.device | str | None = None,
     ) -> None:
-        import pytorch_kinematics as pk
-
+        pk = _pytorch_kinematics()
         self.urdf, self.end_link = urdf, end_link
         chain = pk.build_chain_from_urdf(urdf)
         serial = pk.SerialChain(chain, end_link)  # built before moving: SerialChain copies float32 frames
