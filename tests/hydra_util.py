@@ -12,15 +12,25 @@ from torch_mppi.run import CONF_DIR
 REPO = Path(__file__).resolve().parents[1]
 
 
+#: the compile cache folder of the CLI subprocesses of a test session (set by conftest.py; never the user's)
+SESSION_CACHE: Path | None = None
+
+
 def compose_cfg(*overrides: str):
-    """``conf/config.yaml`` composed with ``overrides`` (no HydraConfig: for ``run``/``build`` in tests)."""
+    """``conf/config.yaml`` composed with ``overrides`` (no HydraConfig: for ``run``/``build`` in tests), the
+    command eager unless an override says ``controller.compile=true`` (the app compiles by default: a test of
+    something else should not spend its time compiling)."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=list(overrides))
+        return compose("config", overrides=["controller.compile=false", *overrides])
 
 
-def env() -> dict[str, str]:
-    """The environment of a CLI subprocess: this checkout first on the path, no Hydra tracebacks, no display."""
-    e = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+def env(compile: bool = False) -> dict[str, str]:
+    """The environment of a CLI subprocess: this checkout first on the path, no Hydra tracebacks, no display;
+    compiling off (``TORCH_MPPI_COMPILE=0``) unless ``compile``, and the session's compile cache folder."""
+    e = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "TORCH_MPPI_COMPILE")}
     e["PYTHONPATH"] = str(REPO) + os.pathsep + e.get("PYTHONPATH", "")
     e["MPLBACKEND"] = "Agg"
+    e["TORCH_MPPI_CACHE_DIR"] = str(SESSION_CACHE) if SESSION_CACHE is not None else "off"
+    if not compile:
+        e["TORCH_MPPI_COMPILE"] = "0"
     return e

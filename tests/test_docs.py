@@ -91,10 +91,10 @@ def test_the_readme_example_prints_plain_numbers(tmp_path):
 def test_the_readme_first_command_swings_up_and_names_its_folder(tmp_path):
     """``python -m torch_mppi.run`` with no override at all (Hydra's default folder under the working directory)."""
     proc = subprocess.run([sys.executable, "-m", "torch_mppi.run"], capture_output=True,
-                          text=True, env=env(), cwd=tmp_path, timeout=600)  # fmt: skip
+                          text=True, env=env(compile=True), cwd=tmp_path, timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    match = re.fullmatch(r"acrobot: success, swing-up [\d.]+ s, [\d.]+ ms/step, [\d.]+x real time -> (\S+)\n",
-                         proc.stdout)  # fmt: skip
+    match = re.fullmatch(r"acrobot: success, swing-up [\d.]+ s, [\d.]+ ms/step, [\d.]+x real time, "
+                         r"compiled in [\d.]+ s -> (\S+)\n", proc.stdout)  # fmt: skip (compiled by default)
     assert match, proc.stdout
     folder = tmp_path / match.group(1)
     assert folder.parts[-3] == "outputs" and (folder / "metrics.json").is_file()

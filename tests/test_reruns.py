@@ -35,7 +35,7 @@ def test_two_processes_give_byte_identical_episodes(tmp_path):
     procs = [
         subprocess.Popen(
             [sys.executable, "-c", _DRIVER, str(tmp_path / name), json.dumps(RUN)], stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE, text=True, env=env(),
+            stderr=subprocess.PIPE, text=True, env=env(compile=True),
         )
         for name in ("a", "b")
     ]  # two at once: the compiling of one overlaps the other's

@@ -132,6 +132,9 @@ class GaussianNoiseConfig:
     factor: list[list[Any]] | None = None  # Sigma = L L^T from L (nu x m), may be singular; replaces std
 
 
+#: controller arguments whose default in the app differs from the class's: the app's command is compiled (a
+#: second run of a configuration loads its compiled code from the compile cache, :mod:`torch_mppi.compile_cache`)
+APP_DEFAULTS: dict[str, Any] = {"compile": True}
 #: controller arguments the app sets itself: the model, cost and noise it builds, the recording's switch, and
 #: the loop's period (``control_dt`` is ``sim.dt``)
 APP_SET = ("model", "cost", "noise", "keep_states", "control_dt")
@@ -147,12 +150,15 @@ def _config_type(annotation: str) -> Any:
 
 def controller_schema(name: str, cls: type[SamplingController]) -> type:
     """The schema of ``controller=NAME``, from the controller's own signature: every argument with its default
-    (``seed`` follows ``sim.seed``), so that the class is the one source of its defaults."""
+    (``seed`` follows ``sim.seed``; :data:`APP_DEFAULTS` where the app's differs), so that the class is the one
+    source of its defaults."""
     fields = [("name", str, field(default=name))]
     for arg, p in settings_of(cls).items():
         if arg in APP_SET:
             continue
-        default = "${sim.seed}" if arg == "seed" else p.default
+        default = "${sim.seed}" if arg == "seed" else APP_DEFAULTS.get(arg, p.default)
+        if arg == "compile" and not cls.compilable:  # a variant the compiled engine cannot run: eager, no warning
+            default = False
         fields.append((arg, _config_type(p.annotation), field(default=default)))
     return make_dataclass(f"{cls.__name__}Config", fields)
 
