@@ -21,9 +21,12 @@ and whatever the variant adapts) goes in and comes out of the graphs as tensors,
   TorchInductor's vectorised tail kernels (the scalar kernel takes the last ``K % 16`` samples of a row): a
   faster rollout and a shorter cold compile.
 
-Compiled graphs are kept in TorchInductor's on-disk caches (FX graph and AOTAutograd caches, on by default,
-under ``TORCHINDUCTOR_CACHE_DIR``), so a second process compiles much faster. If compiling fails (no C++
-compiler, an unsupported operation), a warning is given once and the command runs eagerly.
+Compiled graphs are kept in the persistent compile cache (:mod:`torch_mppi.compile_cache`, per user, keyed by
+the controller's settings, model, cost, shapes, dtypes and versions): a later process with the same
+configuration loads the generated code and kernels without tracing or compiling (tens of milliseconds instead
+of seconds). Graphs the cache does not hold still find TorchInductor's own on-disk caches (FX graph and
+AOTAutograd, under ``TORCHINDUCTOR_CACHE_DIR``). If compiling fails (no C++ compiler, an unsupported
+operation), a warning is given once and the command runs eagerly.
 ``TORCH_MPPI_COMPILE=0`` in the environment turns compiling off everywhere.
 """
 
@@ -38,7 +41,6 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from torch_mppi import compile_cache
 from torch_mppi.controllers.base import state_tensors, use_compiled_engine
 from torch_mppi.inductor import compile_graph
 from torch_mppi.integrators import EVALUATIONS
@@ -86,6 +88,8 @@ class CompiledFunction:
                 graph = self.graphs.get(key)
                 if graph is None:
                     start = time.perf_counter()
+                    from torch_mppi import compile_cache  # (not at import: python -m torch_mppi.compile_cache)
+
                     graph = self.graphs[key] = compile_cache.lookup_or_compile(
                         self._fingerprint, "function", list(args),
                         lambda: compile_graph(self.fn, list(args), self.numbers), self.numbers)
@@ -100,6 +104,8 @@ class CompiledFunction:
 def _fingerprint_or_none(obj: Any) -> str | None:
     """:func:`torch_mppi.compile_cache.fingerprint` of ``obj``, ``None`` where it cannot be read (then its graphs
     are compiled in every process)."""
+    from torch_mppi import compile_cache
+
     try:
         return compile_cache.fingerprint(obj)
     except (compile_cache.Unkeyable, RecursionError):
@@ -193,6 +199,8 @@ class CompiledEngine:
         graph = self._graphs.get(name)
         if graph is None:
             start = time.perf_counter()
+            from torch_mppi import compile_cache
+
             graph = compile_cache.lookup_or_compile(
                 self._fingerprint, name, inputs, lambda: compile_graph(_positional(fn, len(inputs)), inputs),
                 traced=self._traced, restore=self._restore)

@@ -10,7 +10,8 @@ as failed, the launcher goes on with the others, and the sweep exits non-zero at
 a joblib worker killed mid-job breaks the worker pool and stops the jobs running beside it.
 
 Each job's child starts with the job's environment, working folder and ``sys.argv``; what it compiled is
-not kept for the next job (TorchInductor's on-disk cache still is).
+not kept in memory for the next job (the on-disk caches are: :mod:`torch_mppi.compile_cache` and
+TorchInductor's).
 """
 
 from __future__ import annotations
