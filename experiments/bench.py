@@ -209,7 +209,7 @@ print(first, ctrl.compile_seconds, int(hwm) / 1024)  # peak resident memory of t
 
 
 def probe(compile: bool, episode: bool, cache: str) -> tuple[float, float, float]:
-    env = dict(os.environ, TORCHINDUCTOR_CACHE_DIR=cache)
+    env = dict(os.environ, TORCHINDUCTOR_CACHE_DIR=cache, TORCH_MPPI_CACHE_DIR=os.path.join(cache, "torch_mppi"))
     code = PROBE.format(root=str(ROOT), compile=compile, episode=episode)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     first, compile_s, rss = (float(v) for v in out.stdout.split()[-3:])
