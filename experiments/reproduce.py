@@ -35,7 +35,7 @@ UNIT = {"cartpole": "N", "acrobot": "N m", "two_link_arm": "N m"}
 def run_preset(name: str, out: Path, extra: list[str]) -> Path:
     folder = out / "runs" / name
     cmd = [sys.executable, "-m", "torch_mppi.run", f"experiment={name}", f"hydra.run.dir={folder}",
-           "progress=false", *extra]
+           "progress=false", "controller.compile=false", *extra]  # the documented results are eager runs
     print("$", " ".join(cmd), flush=True)
     done = subprocess.run(cmd, capture_output=True, text=True)
     said = (done.stdout + done.stderr).strip().splitlines()
