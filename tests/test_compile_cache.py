@@ -109,6 +109,19 @@ def test_an_unreadable_object_is_not_cached():
         compile_cache.fingerprint({"lock": threading.Lock()})
 
 
+def test_functions_are_keyed_by_their_code_and_what_they_hold():
+    import numpy as np
+
+    def make(weight, table):
+        return lambda x: weight * x + table.sum()
+
+    fp = compile_cache.fingerprint(make(2.0, np.ones(3)))
+    assert compile_cache.fingerprint(make(2.0, np.ones(3))) == fp
+    assert compile_cache.fingerprint(make(3.0, np.ones(3))) != fp
+    assert compile_cache.fingerprint(make(2.0, np.zeros(3))) != fp
+    assert compile_cache.fingerprint(lambda x: 2.0 * x) != compile_cache.fingerprint(lambda x: 3.0 * x)
+
+
 @pytest.mark.compile
 def test_a_second_controller_loads_the_graphs_and_another_setting_compiles(cache, monkeypatch):
     first = commands(controller())

@@ -132,6 +132,9 @@ class _Fingerprint:
         self.keep.append(obj)
         if isinstance(obj, Tensor):
             self.tensor(obj)
+        elif type(obj).__module__ == "numpy" and type(obj).__name__ == "ndarray" and obj.dtype != object:
+            self.token(f"ndarray:{obj.dtype}:{obj.shape}")
+            self.h.update(obj.tobytes())
         elif isinstance(obj, (list, tuple)):
             self.token(f"{t.__module__}.{t.__qualname__}[{len(obj)}")
             for item in obj:
@@ -279,8 +282,6 @@ def _source_hash() -> str:
 
 @functools.cache
 def _static_environment() -> str:
-    from torch_mppi.inductor import INDUCTOR_OPTIONS
-
     parts = {
         "format": FORMAT,
         "torch": torch.__version__,
@@ -291,7 +292,6 @@ def _static_environment() -> str:
         "system": platform.system(),
         "cpu": _cpu_flags(),
         "source": _source_hash(),
-        "options": {k: v for k, v in INDUCTOR_OPTIONS.items() if k != "compile_threads"},
     }
     return json.dumps(parts, sort_keys=True, default=str)
 
@@ -300,8 +300,11 @@ def environment_key() -> str:
     """What every graph's generated code depends on besides its own function and inputs."""
     env = sorted((k, v) for k, v in os.environ.items() if (k.startswith("TORCHINDUCTOR_") or k.startswith(
         "TORCH_MPPI_")) and k not in (CACHE_ENV, "TORCHINDUCTOR_CACHE_DIR", "TORCH_MPPI_COMPILE_THREADS"))
+    from torch_mppi.inductor import INDUCTOR_OPTIONS
+
+    options = sorted((k, repr(v)) for k, v in INDUCTOR_OPTIONS.items() if k != "compile_threads")
     dynamic = (torch.get_num_threads(), str(torch.get_default_dtype()),
-               torch.are_deterministic_algorithms_enabled(), env)
+               torch.are_deterministic_algorithms_enabled(), env, options)
     return _static_environment() + repr(dynamic)
 
 
