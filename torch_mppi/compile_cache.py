@@ -584,7 +584,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cleared {_graphs_dir(root)}")
         return 0
     folder = _graphs_dir(root)
-    entries = [p for p in folder.glob("*/*") if (p / "meta.json").is_file()] if folder.is_dir() else []
+    entries = [p for p in folder.glob("*/*") if ".tmp-" not in p.name and (p / "meta.json").is_file()] \
+        if folder.is_dir() else []
     size = sum(f.stat().st_size for p in entries for f in p.iterdir() if f.is_file())
     print(f"{folder}: {len(entries)} compiled graphs, {size / 1e6:.1f} MB")
     return 0
