@@ -8,17 +8,18 @@ sys.path.insert(0, str(Path(__file__).parent))  # the independent derivations in
 
 
 @pytest.fixture(scope="session")
-def _session_compile_cache(tmp_path_factory):
+def _shared_compile_cache(tmp_path_factory):
     import hydra_util
 
-    hydra_util.SESSION_CACHE = tmp_path_factory.mktemp("compile_cache")
-    return hydra_util.SESSION_CACHE
+    hydra_util.SHARED_CACHE = tmp_path_factory.mktemp("compile_cache")
+    return hydra_util.SHARED_CACHE
 
 
 @pytest.fixture(autouse=True)
-def _no_persistent_compile_cache(monkeypatch, _session_compile_cache):
+def _no_persistent_compile_cache(monkeypatch, _shared_compile_cache):
     """A test compiles afresh in its own process (the persistent compile cache off: the cache's own tests turn it
-    on); CLI subprocesses started with ``hydra_util.env()`` share one folder of the session, never the user's."""
+    on); CLI subprocesses started with ``hydra_util.env()`` share one folder for the whole test run, never the
+    user's."""
     monkeypatch.setenv("TORCH_MPPI_CACHE_DIR", "off")
 
 

@@ -12,8 +12,8 @@ from torch_mppi.run import CONF_DIR
 REPO = Path(__file__).resolve().parents[1]
 
 
-#: the compile cache folder of the CLI subprocesses of a test session (set by conftest.py; never the user's)
-SESSION_CACHE: Path | None = None
+#: the compile cache folder of the CLI subprocesses of one test run (set by conftest.py; never the user's)
+SHARED_CACHE: Path | None = None
 
 
 def compose_cfg(*overrides: str):
@@ -26,11 +26,11 @@ def compose_cfg(*overrides: str):
 
 def env(compile: bool = False) -> dict[str, str]:
     """The environment of a CLI subprocess: this checkout first on the path, no Hydra tracebacks, no display;
-    compiling off (``TORCH_MPPI_COMPILE=0``) unless ``compile``, and the session's compile cache folder."""
+    compiling off (``TORCH_MPPI_COMPILE=0``) unless ``compile``, and the test run's compile cache folder."""
     e = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "TORCH_MPPI_COMPILE")}
     e["PYTHONPATH"] = str(REPO) + os.pathsep + e.get("PYTHONPATH", "")
     e["MPLBACKEND"] = "Agg"
-    e["TORCH_MPPI_CACHE_DIR"] = str(SESSION_CACHE) if SESSION_CACHE is not None else "off"
+    e["TORCH_MPPI_CACHE_DIR"] = str(SHARED_CACHE) if SHARED_CACHE is not None else "off"
     if not compile:
         e["TORCH_MPPI_COMPILE"] = "0"
     return e
