@@ -36,6 +36,7 @@ TESTED_ON: dict[str, tuple[str, ...]] = {
     "dtype_rules": ("2.13",),  # _dtype_rules_once: patches DtypePropagationOpsHandler.__init__
     "direct_call": ("2.13",),  # direct_call: watches CompiledFxGraph.__call__, then calls its current_callable
     "fastmath": ("2.13",),  # torch_mppi.fastmath.register_lowering: lowerings via torch._inductor.lowering
+    "compile_cache": ("2.13",),  # torch_mppi.compile_cache: loads TorchInductor's generated wrapper by path
     "cpp.vec_isa_ok": ("2.13",),  # the INDUCTOR_OPTIONS below but compile_threads (of long standing)
     "max_fusion_size": ("2.13",),
     "cpp.enable_loop_tail_vec": ("2.13",),
@@ -235,7 +236,7 @@ def direct_call(compiled: Callable, example_inputs: list[Tensor]) -> Callable:
     def call(*inputs: Tensor) -> tuple[Tensor, ...]:
         return inner([*lifted, *inputs])
 
-    call.wrapped = compiled  # type: ignore[attr-defined]
+    call.wrapped, call.inner, call.lifted = compiled, inner, lifted  # type: ignore[attr-defined]
     return call
 
 
