@@ -70,3 +70,46 @@ def test_wiener_paths_have_zero_mean_variance_nu_t_and_the_gaussian_density():
     # independent increments: the variance grows linearly, not faster
     v = paths.var(0)
     assert float(v[200] / v[100]) == pytest.approx(2.0, rel=0.06)
+
+
+def _lowbias32(h):
+    """The lowbias32 hash on uint32 NumPy arrays (independent of the torch code's int32 arithmetic)."""
+    import numpy as np
+
+    h = h.astype(np.uint32)
+    h ^= h >> np.uint32(16)
+    h *= np.uint32(0x7FEB352D)
+    h ^= h >> np.uint32(15)
+    h *= np.uint32(0x846CA68B)
+    h ^= h >> np.uint32(16)
+    return h
+
+
+@pytest.mark.parametrize("count, key", [(1, 0), (7, 12345), (4096, -7), (10001, 2**31 - 2)])
+def test_counter_normals_follow_their_documented_algorithm(count, key):
+    """hash(hash(i) ^ key) -> 24-bit uniforms in (0, 1) -> Box-Muller; the pair's first halves, then the second."""
+    import numpy as np
+
+    from torch_mppi.noise import counter_normal, counter_normal_pair
+
+    n = (count + 1) // 2
+    i = np.arange(2 * n, dtype=np.uint32)
+    bits = _lowbias32(_lowbias32(i) ^ np.uint32(key & 0xFFFFFFFF)) >> np.uint32(8)
+    u = bits.astype(np.float64) * 2.0**-24 + 2.0**-25
+    r, a = np.sqrt(-2.0 * np.log(u[:n])), 2 * np.pi * u[n:]
+    expected = np.concatenate((r * np.cos(a), r * np.sin(a)))[:count]
+    key_t = torch.tensor(key, dtype=torch.int32)
+    got = counter_normal(count, key_t, torch.float64)
+    np.testing.assert_allclose(got.numpy(), expected, rtol=0, atol=1e-12)
+    first, second = counter_normal_pair(n, key_t, torch.float64)  # the two independent halves of the pairs
+    np.testing.assert_allclose(torch.cat((first, second))[:count].numpy(), expected, rtol=0, atol=1e-12)
+
+
+def test_the_two_halves_of_the_pairs_are_independent_standard_normals():
+    from torch_mppi.noise import counter_normal_pair
+
+    first, second = counter_normal_pair(200_000, torch.tensor(99, dtype=torch.int32), torch.float64)
+    for z in (first, second):
+        assert abs(float(z.mean())) < 0.01 and abs(float(z.std()) - 1.0) < 0.01
+    assert abs(float(torch.corrcoef(torch.stack((first, second)))[0, 1])) < 0.01
+    assert abs(float(torch.corrcoef(torch.stack((first**2, second**2)))[0, 1])) < 0.01  # not just uncorrelated
