@@ -23,7 +23,7 @@ def options(group: str) -> list[str]:
 
 
 GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir())  # every group is composed below
-ADDED_GROUPS = ("task", "benchmark")
+ADDED_GROUPS = ("task", "benchmark", "tune")
 
 
 def test_conf_dir_is_the_checkouts():
