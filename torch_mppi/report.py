@@ -280,7 +280,6 @@ def write_summary(sweep_dir: Path, jobs: list[Path], out: Path) -> Path:
     end, and the time spent compiling; no machine's paths."""
     hydra_node = OmegaConf.load(sweep_dir / "multirun.yaml").hydra if (sweep_dir / "multirun.yaml").is_file() else None
     given = OmegaConf.to_container(hydra_node.overrides.task, resolve=False) if hydra_node is not None else []
-    command = " ".join(["python -m torch_mppi.run -m", *(o for o in given if not o.startswith("hydra.sweep.dir="))])
     manifests, compile_s = [], 0.0
     for job in jobs:
         for name, into in (("manifest.json", manifests), ("metrics.json", None)):
@@ -293,6 +292,9 @@ def write_summary(sweep_dir: Path, jobs: list[Path], out: Path) -> Path:
             else:
                 compile_s += float(data.get("compile_seconds") or 0.0)
     dirty = " with uncommitted changes"
+    argv = next((m["argv"][1:] for m in manifests if isinstance(m.get("argv"), list) and m["argv"]), None)
+    args = argv if argv is not None else ["-m", *given]  # the command as typed (a sweeper's jobs keep it in argv)
+    command = " ".join(["python -m torch_mppi.run", *(a for a in args if not a.startswith("hydra.sweep.dir="))])
     commits = collections.Counter(str(m.get("git_commit", "?"))[:10] + (dirty if m.get("git_dirty") else "")
                                   for m in manifests)  # fmt: skip
     packages = manifests[0].get("packages", {}) if manifests else {}
