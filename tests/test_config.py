@@ -38,7 +38,11 @@ def test_every_option_composes_and_builds(group_option):
     own = [f"system={s}" for s in options("system") if group == "cost" and (option == s or option.startswith(f"{s}_"))]
     if group == "tuned":  # a controller's preset for a system: CONTROLLER_SYSTEM, chosen by the two
         controller = next(c for c in options("controller") if option.startswith(f"{c}_"))
-        own = [f"controller={controller}", f"system={option.removeprefix(controller + '_')}"]
+        rest = option.removeprefix(controller + "_")  # SYSTEM, or SYSTEM_VARIANT (chosen by name: tuned=...)
+        system = max((s for s in options("system") if rest == s or rest.startswith(f"{s}_")), key=len)
+        own = [f"controller={controller}", f"system={system}"]
+        if rest != system:  # a named variant, not the one chosen by controller and system
+            own.append(f"tuned={controller}_{rest}")
         option = None
     added = "+" if group in ADDED_GROUPS else ""  # groups outside config.yaml's defaults list: +task=, +benchmark=
     chosen = [] if option is None else [f"{added}{group}={option}"]
