@@ -252,3 +252,18 @@ def test_noise_through_B_equals_the_control_channel_update_when_B_is_G_L():
         torch.testing.assert_close(u2, u1)
         torch.testing.assert_close(through_b.last_samples.cost, standard.last_samples.cost)
         x = x + dt * system.dynamics(x, u1)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_weights_are_softmax_without_subnormal_numbers(dtype):
+    """Costs spread over hundreds of temperatures: the weights are the softmax's to its rounding, and none of them
+    (nor their squares, the effective sample size's) is a subnormal number."""
+    order = torch.randperm(4096, generator=torch.Generator().manual_seed(0))
+    cost = torch.linspace(0.0, 2000.0, 4096, dtype=dtype)[order]
+    w = mppi_weights(cost, 1.0)
+    tiny = torch.finfo(dtype).tiny
+    for values in (w, w * w):
+        nonzero = values[values != 0]
+        assert bool((nonzero >= tiny).all())
+    assert float(w.sum()) == pytest.approx(1.0, abs=10 * torch.finfo(dtype).eps)
+    torch.testing.assert_close(w, torch.softmax(-cost, dim=-1), rtol=0, atol=10 * torch.finfo(dtype).eps)

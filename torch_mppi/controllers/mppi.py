@@ -24,11 +24,20 @@ ESS_LOG_RANGE = (-12.0, 12.0)  # log(lambda / spread) searched, spread = median 
 
 def finite_softmax(logits: Tensor, finite: Tensor) -> Tensor:
     """``softmax`` over the last dimension of the ``logits`` of the ``finite`` samples (the others get 0); all
-    0 where no sample is finite."""
+    0 where no sample is finite.
+
+    A weight below ``sqrt(tiny) K`` of the largest (``tiny`` the dtype's smallest normal number: about 4e-16 in
+    float32 for K = 4096, 1e-150 in float64) is 0: otherwise it, its square (the effective sample size) or its
+    product with a perturbation can be a subnormal number, on which a CPU's arithmetic is many times slower (a
+    plan whose samples' costs spread widely made a compiled update ten times as long). What is dropped is below
+    the rounding of the weighted mean it enters.
+    """
     logits = torch.where(finite, logits, torch.full_like(logits, -math.inf))
     any_finite = finite.any(dim=-1, keepdim=True)
-    logits = torch.where(any_finite, logits, torch.zeros_like(logits))
-    return torch.where(any_finite, torch.softmax(logits, dim=-1), torch.zeros_like(logits))
+    shifted = logits - torch.where(any_finite, logits.amax(dim=-1, keepdim=True), torch.zeros_like(logits))
+    floor = 0.5 * math.log(torch.finfo(logits.dtype).tiny) + math.log(logits.shape[-1])
+    e = torch.where(shifted > floor, torch.exp(shifted), torch.zeros_like(shifted))  # the largest is exp(0) = 1
+    return torch.where(any_finite, e / e.sum(dim=-1, keepdim=True).clamp(min=1.0), torch.zeros_like(logits))
 
 
 def mppi_weights(cost: Tensor, temperature: Tensor | float) -> Tensor:
