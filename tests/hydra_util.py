@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
@@ -34,3 +37,31 @@ def env(compile: bool = False) -> dict[str, str]:
     if not compile:
         e["TORCH_MPPI_COMPILE"] = "0"
     return e
+
+
+_APP_DRIVER = """
+import contextlib, io, json, sys, time
+from torch_mppi.run import main
+out = []
+for overrides, run_dir in json.loads(sys.argv[1]):
+    sys.argv = ["torch-mppi", *overrides, "hydra.run.dir=" + run_dir, "progress=false"]
+    err = io.StringIO()
+    started = time.perf_counter()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            main()
+            code = 0
+        except SystemExit as e:
+            code = e.code
+    out.append({"code": code, "stderr": err.getvalue(), "seconds": time.perf_counter() - started})
+print(json.dumps(out))
+"""
+
+
+def run_app_calls(jobs: list[tuple[list[str], str]], cwd: Path, timeout: float) -> list[dict]:
+    """The app's entry point called once per ``(overrides, run_dir)`` in one fresh interpreter (one import of
+    torch for all): each call's exit code, its stderr and its seconds."""
+    proc = subprocess.run([sys.executable, "-c", _APP_DRIVER, json.dumps(jobs)], capture_output=True, text=True,
+                          env=env(), cwd=cwd, timeout=timeout)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])

@@ -3,13 +3,12 @@ values are refused before any rollout with one line naming the key; the CLI exit
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 
 import pytest
 import torch
-from hydra_util import REPO, compose_cfg, env
+from hydra_util import REPO, compose_cfg, env, run_app_calls
 from omegaconf import OmegaConf
 
 from torch_mppi.build import ConfigError, build
@@ -174,33 +173,12 @@ CATALOGUE = [
 ]
 
 # runs the entry point once per override in one interpreter (one torch import), as the console script would
-_DRIVER = """
-import contextlib, io, json, sys
-from torch_mppi.run import main
-out = []
-for override, run_dir in json.loads(sys.argv[1]):
-    sys.argv = ["torch-mppi", override, "hydra.run.dir=" + run_dir, "progress=false"]
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        try:
-            main()
-            code = 0
-        except SystemExit as e:
-            code = e.code
-    out.append({"code": code, "stderr": err.getvalue()})
-print(json.dumps(out))
-"""
 
 
 @pytest.mark.cli
 def test_cli_refuses_the_catalogue(tmp_path):
-    jobs = [(override, str(tmp_path / f"run{i}")) for i, (_, override, _) in enumerate(CATALOGUE)]
-    proc = subprocess.run(
-        [sys.executable, "-c", _DRIVER, json.dumps(jobs)], capture_output=True, text=True, env=env(), cwd=tmp_path,
-        timeout=120,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    results = json.loads(proc.stdout.strip().splitlines()[-1])
+    jobs = [([override], str(tmp_path / f"run{i}")) for i, (_, override, _) in enumerate(CATALOGUE)]
+    results = run_app_calls(jobs, tmp_path, timeout=120)
     for (key, override, code), result in zip(CATALOGUE, results):
         assert result["code"] == code, (override, result)
         assert key in result["stderr"], (override, result["stderr"])

@@ -10,14 +10,12 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 import time
 
 import pytest
 import torch
 from hydra.errors import HydraException
-from hydra_util import compose_cfg, env
+from hydra_util import compose_cfg, run_app_calls
 from omegaconf.errors import OmegaConfBaseException
 
 from torch_mppi.build import ConfigError, build
@@ -178,23 +176,6 @@ def test_mismatch_in_range_keeps_masses_positive():
 
 
 # through the real entry point: exit 2, one line, no traceback, no episode; noise.sigma=[[4]] runs
-_DRIVER = """
-import contextlib, io, json, sys, time
-from torch_mppi.run import main
-out = []
-for overrides, run_dir in json.loads(sys.argv[1]):
-    sys.argv = ["torch-mppi", *overrides, "hydra.run.dir=" + run_dir, "progress=false"]
-    err = io.StringIO()
-    started = time.perf_counter()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        try:
-            main()
-            code = 0
-        except SystemExit as e:
-            code = e.code
-    out.append({"code": code, "stderr": err.getvalue(), "seconds": time.perf_counter() - started})
-print(json.dumps(out))
-"""
 CLI = [
     (["controller.num_samples=200000000"], "controller.num_samples"),
     (["sim.mismatch.relative=1.5", "sim.mismatch.mode=uniform"], "sim.mismatch.relative"),
@@ -208,12 +189,7 @@ def test_the_entry_point_refuses_in_one_line(tmp_path):
     jobs = [(o, str(tmp_path / f"run{i}")) for i, (o, _) in enumerate(CLI)]
     jobs.append((["noise.sigma=[[4]]", "sim.duration=0.02", "controller.num_samples=8", "recording.enabled=false"],
                  str(tmp_path / "ok")))  # fmt: skip
-    proc = subprocess.run(
-        [sys.executable, "-c", _DRIVER, json.dumps(jobs)], capture_output=True, text=True, env=env(), cwd=tmp_path,
-        timeout=300,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    results = json.loads(proc.stdout.strip().splitlines()[-1])
+    results = run_app_calls(jobs, tmp_path, timeout=300)
     for i, ((overrides, key), result) in enumerate(zip(CLI, results)):
         stderr = result["stderr"]
         assert result["code"] == 2, (overrides, result)
