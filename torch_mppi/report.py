@@ -34,7 +34,8 @@ METRICS = (
     "success", "swingup_time", "cost", "energy", "effort", "smoothness", "compute_ms_p50", "compute_ms_p95",
     "realtime_factor", "time_upright", "peak_u", "control_rate", "control_hf_share", "ess_share",
 )  # fmt: skip
-DETAILS = ("episodes", "successes", "success_ci95", "swingup_time_ci95", "per_episode")  # for benchmark.md, not tabled
+# read for benchmark.md and sweep.md, not tabled
+DETAILS = ("episodes", "successes", "success_ci95", "swingup_time_ci95", "per_episode", "compile_seconds")
 
 
 def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
@@ -274,23 +275,20 @@ def _when(stamp: Any) -> datetime.datetime | None:
         return None
 
 
-def write_summary(sweep_dir: Path, jobs: list[Path], out: Path) -> Path:
-    """``sweep.md``: how the sweep was run, from its ``multirun.yaml`` and the jobs' ``manifest.json``: the command
+def write_summary(sweep_dir: Path, rows: list[dict[str, Any]], out: Path) -> Path:
+    """``sweep.md``: how the sweep was run, from its ``multirun.yaml``, the jobs' rows (:func:`collect`) and their
+    ``manifest.json``: the command
     (without ``hydra.sweep.dir``), the code versions and packages, the CPU and threads, the first start and last
     end, and the time spent compiling; no machine's paths."""
     hydra_node = OmegaConf.load(sweep_dir / "multirun.yaml").hydra if (sweep_dir / "multirun.yaml").is_file() else None
     given = OmegaConf.to_container(hydra_node.overrides.task, resolve=False) if hydra_node is not None else []
-    manifests, compile_s = [], 0.0
-    for job in jobs:
-        for name, into in (("manifest.json", manifests), ("metrics.json", None)):
-            try:
-                data = json.loads((job / name).read_text())
-            except (OSError, json.JSONDecodeError):
-                continue
-            if into is not None:
-                into.append(data)
-            else:
-                compile_s += float(data.get("compile_seconds") or 0.0)
+    compile_s = sum(float(row.get("compile_seconds") or 0.0) for row in rows)
+    manifests = []
+    for row in rows:
+        try:
+            manifests.append(json.loads((sweep_dir / row["job"] / "manifest.json").read_text()))
+        except (OSError, json.JSONDecodeError):
+            continue
     dirty = " with uncommitted changes"
     argv = next((m["argv"][1:] for m in manifests if isinstance(m.get("argv"), list) and m["argv"]), None)
     args = argv if argv is not None else ["-m", *given]  # the command as typed (a sweeper's jobs keep it in argv)
@@ -303,7 +301,7 @@ def write_summary(sweep_dir: Path, jobs: list[Path], out: Path) -> Path:
     starts = [t for t in (_when(m.get("start_time")) for m in manifests) if t]
     ends = [t for t in (_when(m.get("end_time")) for m in manifests) if t]
     lines = ["# Sweep", "", "```bash", command, "```", "",
-             f"- jobs: {len(jobs)} ({len(manifests)} with a manifest)",
+             f"- jobs: {len(rows)} ({len(manifests)} with a manifest)",
              "- code: " + ", ".join(f"{c} ({n} jobs)" for c, n in commits.most_common()),
              "- packages: " + ", ".join(f"{k} {v}" for k, v in packages.items() if k in
                                         ("python", "torch", "numpy", "hydra-core", "rerun-sdk")),  # fmt: skip
@@ -329,7 +327,7 @@ def report(sweep_dir: str | Path, out: str | Path | None = None) -> dict[str, An
     csv_path, md_path = write_tables(rows, keys, out)
     plots = [plot(rows, key, out) for key in keys] if rows else []
     bench = benchmark.write(rows, keys, sweep_grid(sweep_dir), out)
-    summary = write_summary(sweep_dir, find_jobs(sweep_dir), out) if rows else None
+    summary = write_summary(sweep_dir, rows, out) if rows else None
     return {"rows": rows, "swept": keys, "csv": csv_path, "markdown": md_path, "plots": plots, "benchmark": bench,
             "summary": summary}
 
