@@ -172,6 +172,7 @@ class Recorder:
         self.steps, self.closed = 0, False
         self._x: Tensor | None = None
         self._buffer: list[dict] = []
+        self._drawn_times: tuple | None = None
         self._cost: Cost = Cost()
         self.stream = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or str(uuid.uuid4()))
         self.stream.set_log_time_enabled(False)  # only the step and time timelines
@@ -234,20 +235,18 @@ class Recorder:
         w = _first(weights, 1) if weights is not None else torch.softmax(-_first(samples.cost, 1), -1)
         w_cpu = w.detach().cpu()  # what is kept is on the CPU (a no-op there): drawing happens on the CPU
         chosen = self._choose(w_cpu)
-        horizon = states.shape[-2]
-        stride = max(1, math.ceil((horizon - 1) / (self.max_points - 1)))
-        times = torch.cat((torch.arange(0, horizon - 1, stride), torch.tensor([horizon - 1])))  # every stride-th, last
+        times = self._times(states.shape[-2], states.device)
         if self.plan == "rollout":
             plan = self._plan_rollout(controller, samples)
         else:
             plan = torch.einsum("k,ktx->tx", w.to(states.dtype), states)  # sum_k w_k x_k(t)
         dt = controller.control_dt if self.dt is None else self.dt
-        on = states.device
         self._buffer.append({
             "step": step,
             "time": step * dt,
             "x": x_k.detach().cpu(),
-            "paths": states[chosen.to(on)][:, times.to(on)].detach().cpu(),  # (S, P, nx)
+            # (S, P - 1, nx): every sampled rollout starts at x_k, so its first point is x_k's and is not kept
+            "paths": states[chosen.to(states.device)[:, None], times[1:]].detach().cpu(),
             "weights": w_cpu[chosen],
             "plan": plan[times.to(plan.device)].detach().cpu(),
             "x_next": _first(x_next, 1).detach().cpu(),
@@ -261,6 +260,15 @@ class Recorder:
         self.steps += 1
         if len(self._buffer) >= self.send_every:
             self._send()
+
+    def _times(self, horizon: int, device: torch.device) -> Tensor:
+        """The drawn states of a ``horizon``-state rollout: every ``stride``-th and the last, ``(P,)``."""
+        key = (horizon, device)
+        if self._drawn_times is None or self._drawn_times[0] != key:
+            stride = max(1, math.ceil((horizon - 1) / (self.max_points - 1)))
+            times = torch.cat((torch.arange(0, horizon - 1, stride), torch.tensor([horizon - 1])))
+            self._drawn_times = (key, times.to(device))
+        return self._drawn_times[1]
 
     def _choose(self, w: Tensor) -> Tensor:
         """Indices of the ``best`` highest-weight samples and ``random`` others, ``(S,)``."""
@@ -290,29 +298,30 @@ class Recorder:
         n, nx = len(buf), buf[0]["x"].shape[-1]
         stack = lambda key: torch.stack([b[key] for b in buf])  # noqa: E731
         x, paths, plans, x_next, u = stack("x"), stack("paths"), stack("plan"), stack("x_next"), stack("u")
-        s, p = paths.shape[1], paths.shape[2]
+        s, p = paths.shape[1], paths.shape[2] + 1
         batch = torch.cat((x, paths.reshape(-1, nx).to(x.dtype), plans.reshape(-1, nx).to(x.dtype)))
         links = [*self.drawn_links, self.kinematics.end_link]
         on = self.system.device  # the kinematics and the cost live on the system's device
         with torch.no_grad():
             T = self.kinematics.transforms(self.kinematics.joints(batch), links)
             running = self._cost.running(x_next.to(on), u.to(on)).reshape(n).cpu()
-        T = T.cpu().numpy().astype(np.float32)
-        tips = T[:, -1, :3, 3]
+            poses = T[:n, :-1].cpu().numpy().astype(np.float32)  # the drawn links at x_k
+            tips = T[:, -1, :3, 3].cpu().numpy().astype(np.float32)  # the tip of every drawn state
+        starts = np.repeat(tips[:n, None], s, axis=0)  # each step's rollouts start at its x_k
+        rollout_tips = np.concatenate((starts, tips[n : n + n * s * (p - 1)].reshape(n * s, p - 1, 3)), axis=1)
         history = np.concatenate((self._trail, tips[:n]))  # the trail so far, then this batch's tips
         ends = np.arange(len(self._trail) + 1, len(history) + 1)
         trails = [history[max(0, end - self.trail_steps) : end] for end in ends]
         self._trail = history[-self.trail_steps :]
-        rollout_tips = tips[n : n + n * s * p].reshape(n * s, p, 3)
         w = stack("weights").double()
         colors = weight_colors((w / w.amax(-1, keepdim=True).clamp(min=1e-300)).reshape(-1).numpy())
         columns = {
             "world/tip_trail": rr.LineStrips3D.columns(strips=trails),
             "world/rollouts": rr.LineStrips3D.columns(strips=rollout_tips, colors=colors).partition([s] * n),
-            "world/plan": rr.LineStrips3D.columns(strips=tips[n + n * s * p :].reshape(n, p, 3)),
+            "world/plan": rr.LineStrips3D.columns(strips=tips[n + n * s * (p - 1) :].reshape(n, p, 3)),
         }
         for i, link in enumerate(self.drawn_links):
-            M = T[:n, i]
+            M = poses[:, i]
             columns[f"world/robot/{link}"] = rr.Transform3D.columns(translation=M[:, :3, 3], mat3x3=M[:, :3, :3])
         scalars = {f"series/state/{name}": x[:, i] for i, name in enumerate(self.state_names)}
         scalars |= {f"series/control/{name}": u[:, i] for i, name in enumerate(self.control_names)}
