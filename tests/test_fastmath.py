@@ -1,4 +1,4 @@
-"""The polynomial sine, cosine and logarithm of compiled float32 code, against float64 torch."""
+"""The polynomial sine and cosine of compiled float32 code, against float64 torch."""
 
 import math
 import subprocess
@@ -7,7 +7,7 @@ import sys
 import pytest
 import torch
 
-from torch_mppi.fastmath import as_numbers, fast_log, log, register_lowering, sin_and_cos, sin_cos
+from torch_mppi.fastmath import as_numbers, register_lowering, sin_and_cos, sin_cos
 from torch_mppi.inductor import compile_graph
 
 
@@ -71,27 +71,6 @@ def test_dtype_rules_patch_is_undone_after_compiling():
     assert DtypePropagationOpsHandler.__dict__["__init__"] is before
 
 
-def uniforms() -> torch.Tensor:
-    """Box-Muller's uniforms (24-bit, in (0, 1)), powers of two and the ends of the mantissa's halving."""
-    g = torch.Generator().manual_seed(4)
-    bits = torch.randint(0, 2**24, (200_000,), generator=g)
-    special = torch.tensor([1.0, 2.0, 0.5, 2.0**-25, 1.4142134, 1.4142135, 1.4142137, 3e-38, 7.5, 1e30])
-    return torch.cat((bits.to(torch.float32) * 2.0**-24 + 2.0**-25, special))
-
-
-@pytest.mark.compile
-def test_log_is_accurate_to_float32_eagerly_and_compiled():
-    x = uniforms()
-    exact = x.double().log()
-    graph = compile_graph(lambda t: (log(t, fused=True),), [x])
-    for got in (log(x), graph(x)[0]):
-        assert float(((got.double() - exact).abs() / exact.abs().clamp(min=1e-30)).max()) < 1e-7
-        assert float(got[x == 1.0].abs().max()) == 0.0
-    assert torch.equal(torch.ops.torch_mppi.log_v1(x), torch.log(x))  # run as it is: torch.log
-    with as_numbers():
-        assert torch.equal(fast_log(x.double()), torch.log(x.double()))  # float64: torch.log
-
-
 @pytest.mark.cli
 def test_without_custom_operators_the_fused_forms_are_the_torch_functions():
     """torch < 2.4 has no ``torch.library.custom_op``: importing still works and ``fused=True`` is torch's."""
@@ -103,6 +82,5 @@ def test_without_custom_operators_the_fused_forms_are_the_torch_functions():
         "assert not fastmath.OPERATORS and not fastmath.register_lowering()\n"
         "s, c = fastmath.sin_cos(x, fused=True)\n"
         "assert torch.equal(s, torch.sin(x)) and torch.equal(c, torch.cos(x))\n"
-        "assert torch.equal(fastmath.log(x, fused=True), torch.log(x))\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

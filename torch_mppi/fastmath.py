@@ -1,25 +1,27 @@
-"""Sine, cosine and logarithm from plain arithmetic, for compiled float32 CPU code.
+"""Sine and cosine of one angle together, from plain arithmetic, for compiled float32 CPU code.
 
-TorchInductor compiles ``torch.sin``, ``torch.cos`` and ``torch.log`` on the CPU to SLEEF calls: a sine and a
-cosine of one angle are two calls with a range reduction each (in the acrobot's rollout about two thirds of
-a step), and Box-Muller's logarithm was a third of the sampling. :func:`sin_cos_of` reduces the angle once and
-evaluates both on ``[-pi/4, pi/4]`` with short polynomials; :func:`log_of` takes the exponent from the bits and
-a polynomial of the mantissa (both after Cephes' ``sinf``, ``cosf`` and ``logf``).
+TorchInductor compiles ``torch.sin`` and ``torch.cos`` on the CPU to SLEEF calls: a sine and a cosine of one
+angle are two calls with a range reduction each (in the acrobot's rollout about two thirds of a step).
+:func:`sin_cos_of` reduces the angle once and evaluates both on ``[-pi/4, pi/4]`` with short polynomials (after
+Cephes' ``sinf`` and ``cosf``). Logarithms stay ``torch.log``: a polynomial logarithm needs the float's
+exponent bits, and TorchInductor's vector code reinterprets bits through memory, one element at a time; on an
+AVX-512 CPU that made Box-Muller's logarithm 2.7 times as slow as the SLEEF call (0.43 ms against 1.17 ms for
+409,600 values).
 
-In a traced graph (``fused=True``) each is one operator, ``torch_mppi::sin_cos_v1`` and ``torch_mppi::log_v1``,
-that :func:`register_lowering` teaches TorchInductor to generate as these few dozen arithmetic operations,
-fused into the loop of their consumers. Written as tensor operations instead, the compiler would inline every
-shared intermediate (the reduced angle, its square) into each of its uses, over and over: a rollout chunk
-took three times as long to compile. Without the lowering (its internals moved) the operators run as
-``torch.sin``, ``torch.cos`` and ``torch.log``: slower, the same values to 1e-7. On a torch release the
-lowering was not tested on (:data:`torch_mppi.inductor.TESTED_ON`) graphs are traced with ``torch.sin``,
-``torch.cos`` and ``torch.log`` themselves (``as_numbers(fused=False)``).
+In a traced graph (``fused=True``) the pair is one operator, ``torch_mppi::sin_cos_v1``, that
+:func:`register_lowering` teaches TorchInductor to generate as these few dozen arithmetic operations, fused into
+the loop of their consumers. Written as tensor operations instead, the compiler would inline every shared
+intermediate (the reduced angle, its square) into each of its uses, over and over: a rollout chunk took three
+times as long to compile. Without the lowering (its internals moved) the operator runs as ``torch.sin`` and
+``torch.cos``: slower, the same values to 1e-7. On a torch release the lowering was not tested on
+(:data:`torch_mppi.inductor.TESTED_ON`) graphs are traced with ``torch.sin`` and ``torch.cos`` themselves
+(``as_numbers(fused=False)``).
 
-Which code uses them is decided here, not by the code itself: while a graph is traced for compiling
+Which code uses it is decided here, not by the code itself: while a graph is traced for compiling
 (:func:`as_numbers`), every ``torch.sin`` and ``torch.cos`` of a float32 CPU tensor is taken from the fused pair
 of that tensor (computed once per tensor, so a cost and the dynamics at the same state share it), and
-:func:`fast_log` and :func:`sin_and_cos` (the noise's Box-Muller transform) are the fused operators. Physics and
-costs call ``torch.sin`` and ``torch.cos`` and know nothing of this.
+:func:`sin_and_cos` (the noise's Box-Muller transform) is the fused operator. Physics and costs call
+``torch.sin`` and ``torch.cos`` and know nothing of this.
 """
 
 from __future__ import annotations
@@ -41,10 +43,6 @@ _PIO2_A, _PIO2_B = 1.5703125, 4.8382679e-4
 # minimax polynomials on [-pi/4, pi/4] (Cephes' sinf and cosf): sin r = r + r^3 S(r^2), cos r = 1 - r^2/2 + r^4 C(r^2)
 _S = (-1.6666654611e-1, 8.3321608736e-3, -1.9515295891e-4)
 _C = (4.166664568298827e-2, -1.388731625493765e-3, 2.443315711809948e-5)
-# log(1 + f) = f - f^2/2 + f^3 P(f) on [sqrt(1/2) - 1, sqrt(2) - 1] (Cephes' logf), and ln 2 in two parts
-_P = (7.0376836292e-2, -1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1, -1.6668057665e-1,
-      2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1)
-_LN2_A, _LN2_B = 0.693359375, -2.12194440e-4
 
 
 def sin_cos_of(x: Any, k: Callable[[float], Any], round_: Callable, floor_: Callable) -> tuple[Any, Any]:
@@ -70,38 +68,12 @@ def sin_cos_of(x: Any, k: Callable[[float], Any], round_: Callable, floor_: Call
     return sin_x, cos_x
 
 
-def log_of(x: Any, k: Callable[[float], Any], exponent_mantissa: Callable, where: Callable, to_float: Callable) -> Any:
-    """``log x`` for positive normal float32 ``x`` from arithmetic (a tensor, or a value of TorchInductor's ``ops``).
-
-    ``exponent_mantissa(x)`` splits ``x = m 2^e`` with ``m`` in ``[1, 2)`` (from the bits: ``e`` an int32);
-    ``m > sqrt 2`` is halved (and ``e`` raised by 1), so that ``f = m - 1`` lies in ``[sqrt(1/2) - 1, sqrt 2 - 1]``
-    where ``log(1 + f)`` is a polynomial of degree 11. Largest relative error 8e-8 (one unit in the last place).
-    """
-    e, m = exponent_mantissa(x)
-    big = m > k(1.4142135623730951)
-    m = where(big, m * k(0.5), m)
-    f = m - k(1.0)
-    ef = to_float(e) + where(big, k(1.0), k(0.0))
-    z = f * f
-    p = k(_P[0])
-    for c in _P[1:]:
-        p = p * f + k(c)
-    y = f * z * p + ef * k(_LN2_B) - k(0.5) * z
-    return f + y + ef * k(_LN2_A)
-
-
-def _exponent_mantissa(x: Tensor) -> tuple[Tensor, Tensor]:
-    bits = x.view(torch.int32)
-    return (bits >> 23) - 127, ((bits & 0x7FFFFF) | 0x3F800000).view(torch.float32)
-
-
 def _define_operators() -> bool:
-    """Define ``torch_mppi::sin_cos_v1`` and ``torch_mppi::log_v1`` (``torch.library.custom_op``, torch >= 2.4).
+    """Define ``torch_mppi::sin_cos_v1`` (``torch.library.custom_op``, torch >= 2.4).
 
-    Each is compiled through :func:`register_lowering`, and runs as ``torch.sin``, ``torch.cos`` and
-    ``torch.log`` where it runs as it is. Rename an operator when its lowering changes: compiled graphs are
-    cached by what they call. Returns whether they are defined (an older torch: the fused forms are then the
-    torch functions themselves).
+    It is compiled through :func:`register_lowering`, and runs as ``torch.sin`` and ``torch.cos`` where it runs
+    as it is. Rename the operator when its lowering changes: compiled graphs are cached by what they call.
+    Returns whether it is defined (an older torch: the fused form is then the torch functions themselves).
     """
     custom_op = getattr(torch.library, "custom_op", None)
     if custom_op is None:  # pragma: no cover - torch < 2.4
@@ -109,8 +81,6 @@ def _define_operators() -> bool:
     try:
         sin_cos_op = custom_op("torch_mppi::sin_cos_v1", mutates_args=())(_torch_sin_cos)
         sin_cos_op.register_fake(lambda x: (torch.empty_like(x), torch.empty_like(x)))
-        log_op = custom_op("torch_mppi::log_v1", mutates_args=())(_torch_log)
-        log_op.register_fake(lambda x: torch.empty_like(x))
     except Exception:  # pragma: no cover - a torch whose library interface differs
         return False
     return True
@@ -120,19 +90,7 @@ def _torch_sin_cos(x: Tensor) -> tuple[Tensor, Tensor]:
     return torch.sin(x), torch.cos(x)
 
 
-def _torch_log(x: Tensor) -> Tensor:
-    return torch.log(x)
-
-
-OPERATORS = _define_operators()  # whether the fused operators exist in this torch
-
-
-def log(x: Tensor, fused: bool = False) -> Tensor:
-    """``log x`` of a positive float32 tensor by :func:`log_of`: as tensor operations, or with ``fused=True`` as
-    the one operator ``torch_mppi::log_v1`` (for graphs traced to be compiled)."""
-    if fused:
-        return torch.ops.torch_mppi.log_v1(x) if OPERATORS else torch.log(x)
-    return log_of(x, lambda c: c, _exponent_mantissa, torch.where, lambda e: e.to(torch.float32))
+OPERATORS = _define_operators()  # whether the fused operator exists in this torch
 
 
 def sin_cos(x: Tensor, fused: bool = False) -> tuple[Tensor, Tensor]:
@@ -145,11 +103,10 @@ def sin_cos(x: Tensor, fused: bool = False) -> tuple[Tensor, Tensor]:
 
 @functools.cache
 def register_lowering() -> bool:
-    """Teach TorchInductor to generate ``torch_mppi::sin_cos_v1`` as :func:`sin_cos_of` and ``torch_mppi::log_v1``
-    as :func:`log_of` (once per process).
+    """Teach TorchInductor to generate ``torch_mppi::sin_cos_v1`` as :func:`sin_cos_of` (once per process).
 
     Returns whether it is registered; where TorchInductor's lowering interface is not what this expects, the
-    operators stay calls of ``torch.sin``, ``torch.cos`` and ``torch.log``.
+    operator stays calls of ``torch.sin`` and ``torch.cos``.
     """
     if not OPERATORS:  # pragma: no cover - torch < 2.4
         return False
@@ -170,29 +127,14 @@ def register_lowering() -> bool:
         def _lower(x):
             return sin_part(x), cos_part(x)
 
-        def exponent_mantissa(v):
-            bits = ops.to_dtype_bitcast(v, torch.int32, torch.float32)
-            exponent = ops.sub(ops.bitwise_right_shift(bits, ops.constant(23, torch.int32)),
-                               ops.constant(127, torch.int32))
-            mantissa = ops.bitwise_or(ops.bitwise_and(bits, ops.constant(0x7FFFFF, torch.int32)),
-                                      ops.constant(0x3F800000, torch.int32))
-            return exponent, ops.to_dtype_bitcast(mantissa, torch.float32, torch.int32)
-
-        log_part = make_pointwise(lambda v: log_of(v, k, exponent_mantissa, ops.where,
-                                                   lambda e: ops.to_dtype(e, torch.float32)))
-
-        @register(torch.ops.torch_mppi.log_v1.default, type_promotion_kind=None)
-        def _lower_log(x):
-            return log_part(x)
-
         return True
-    except Exception:  # pragma: no cover - another torch: the operators run as torch.sin, torch.cos, torch.log
+    except Exception:  # pragma: no cover - another torch: the operator runs as torch.sin and torch.cos
         return False
 
 
 class _Tracing(threading.local):
     """Within :func:`as_numbers`, in this thread: ``traced`` (a graph is being traced for compiling) and ``fused``
-    (its sines, cosines and logarithms are the fused operators). Per thread: code that runs eagerly in another
+    (its sines and cosines are the fused operator). Per thread: code that runs eagerly in another
     thread meanwhile is not traced."""
 
     traced = False
@@ -208,15 +150,9 @@ def traced_for_compiling() -> bool:
 
 
 def _fast_math(x: Tensor) -> bool:
-    """Whether the sine, cosine and logarithm of ``x`` are the fused operators: in float32 CPU code traced for
-    compiling with ``fused`` (there a sine and cosine together cost about half of the compiler's two calls, a
-    logarithm about two thirds of its call)."""
+    """Whether the sine and cosine of ``x`` are the fused operator: in float32 CPU code traced for compiling with
+    ``fused`` (there a sine and cosine together cost about half of the compiler's two calls)."""
     return _tracing.traced and _tracing.fused and x.dtype == torch.float32 and x.device.type == "cpu"
-
-
-def fast_log(x: Tensor) -> Tensor:
-    """``log x`` (positive ``x``): the fused polynomial where :func:`_fast_math` says so, else ``torch.log``."""
-    return log(x, fused=True) if _fast_math(x) else torch.log(x)
 
 
 def sin_and_cos(x: Tensor) -> tuple[Tensor, Tensor]:
@@ -253,8 +189,8 @@ class _FusedSineCosine(TorchFunctionMode):
 
 @contextlib.contextmanager
 def as_numbers(fused: bool = True) -> Iterator[None]:
-    """Within: code is traced for compiling (:func:`traced_for_compiling`): with ``fused``, sines, cosines and
-    logarithms of float32 CPU tensors are the fused operators (else ``torch.sin``, ``torch.cos``, ``torch.log``),
+    """Within: code is traced for compiling (:func:`traced_for_compiling`): with ``fused``, sines and
+    cosines of float32 CPU tensors are the fused operator (else ``torch.sin`` and ``torch.cos``),
     and code written on ``(..., n)`` tensors runs on the rollout's components (:mod:`torch_mppi.components`).
     Python numbers (the systems' scalar parameters, the costs' weights) are literals of the traced graph in any
     case."""

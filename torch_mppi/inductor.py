@@ -159,7 +159,7 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
     options = {k: v for k, v in INDUCTOR_OPTIONS.items()
                if (k not in TESTED_ON or k in hooks) and (k != "cpp.vec_isa_ok" or cpu)}
     with _LOCK:
-        # torch_mppi::sin_cos_v1 and log_v1 as arithmetic fused into their consumers (else torch.sin, ...)
+        # torch_mppi::sin_cos_v1 as arithmetic fused into its consumers (else torch.sin and torch.cos)
         fused = "fastmath" in hooks and register_lowering()
         with as_numbers(fused) if numbers else contextlib.nullcontext():  # scalars: literals of the generated code
             graph = make_fx(fn)(*example_inputs)

@@ -16,7 +16,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi._checks import one_of, positive_definite
-from torch_mppi.fastmath import fast_log, sin_and_cos
+from torch_mppi.fastmath import sin_and_cos
 from torch_mppi.inductor import untraced
 
 _M1, _M2 = 0x7FEB352D, 0x846CA68B - (1 << 32)  # the multipliers of the "lowbias32" hash, as int32
@@ -60,7 +60,7 @@ def counter_normal_pair(count: int, key: Tensor, dtype: torch.dtype) -> tuple[Te
     """
     bits = (_hash32(hashed_indices(2 * count, key.device) ^ key) >> 8) & 0xFFFFFF
     uniform = bits.to(dtype) * 2.0**-24 + 2.0**-25
-    radius = torch.sqrt(-2.0 * fast_log(uniform[:count]))
+    radius = torch.sqrt(-2.0 * torch.log(uniform[:count]))
     sin, cos = sin_and_cos((2 * math.pi) * uniform[count:])
     return radius * cos, radius * sin
 
