@@ -60,6 +60,16 @@ def eye_position(path):
     return None
 
 
+def series_names(path, entity):
+    """The names of the series of a time-series entity (its static ``SeriesLines``)."""
+    for chunk in RrdReader(path).stream().to_chunks():
+        if chunk.is_static and chunk.entity_path == entity:
+            batch = chunk.to_record_batch()
+            if "SeriesLines:names" in batch.schema.names:
+                return batch.column("SeriesLines:names").to_pylist()[0]
+    return None
+
+
 def controller(model, cost, std, samples=64):
     return MPPI(model, cost, GaussianNoise(model.nu, std=std), num_samples=samples, horizon=10, dt=0.05,
                 control_dt=0.01, lambda_=0.1, information_cost=False, keep_states=True, seed=0)
@@ -89,8 +99,7 @@ def test_acrobot_recording_has_every_entity_one_row_per_step_and_the_blueprint(t
     steps = 25
     rows, static, views = read(path)
     links = ["/world/robot/base", "/world/robot/link1", "/world/robot/link2", "/world/robot/tip"]
-    state = [f"/series/state/{n}" for n in model.state_names]
-    expected = {*links, "/world/tip_trail", "/world/rollouts", "/world/plan", *state, "/series/control/tau_elbow",
+    expected = {*links, "/world/tip_trail", "/world/rollouts", "/world/plan", "/series/state", "/series/control",
                 *(f"/{s}" for s in SERIES)}
     assert set(rows) == expected
     assert_one_row_per_step(rows, expected, steps, 0.01)
@@ -100,10 +109,11 @@ def test_acrobot_recording_has_every_entity_one_row_per_step_and_the_blueprint(t
     assert len(rows["/world/rollouts"]["LineStrips3D:colors"][0]) == 12
     assert len(rows["/world/tip_trail"]["LineStrips3D:strips"][-1][0]) == steps
     # the state series are the episode's states x_k, the control its commands
-    np.testing.assert_allclose(rows["/series/state/q1"]["Scalars:scalars"], episode.states[:steps, 0:1].numpy(),
-                               atol=1e-6)
-    np.testing.assert_allclose(rows["/series/control/tau_elbow"]["Scalars:scalars"], episode.commands.numpy(),
-                               atol=1e-5)
+    # (one entity each: a series per component, named after the system's state and control names)
+    np.testing.assert_allclose(rows["/series/state"]["Scalars:scalars"], episode.states[:steps].numpy(), atol=1e-6)
+    np.testing.assert_allclose(rows["/series/control"]["Scalars:scalars"], episode.commands.numpy(), atol=1e-5)
+    assert series_names(path, "/series/state") == list(model.state_names)
+    assert series_names(path, "/series/control") == ["tau_elbow"]
     np.testing.assert_allclose(np.ravel(rows["/series/cost/running"]["Scalars:scalars"]), episode.costs.numpy(),
                                rtol=1e-5)
     # static geometry from the URDF, and the blueprint: the 3D view beside the time series
@@ -134,7 +144,7 @@ def test_cartpole_links_are_posed_by_forward_kinematics(tmp_path):
     # the plan, rolled out through the model, starts at the tip of x_k
     plan = rows["/world/plan"]["LineStrips3D:strips"]
     np.testing.assert_allclose(np.asarray([r[0][0] for r in plan]), tip, atol=1e-5)
-    assert_one_row_per_step(rows, ["/world/plan", "/world/robot/pole", "/series/state/theta"], 12, 0.01)
+    assert_one_row_per_step(rows, ["/world/plan", "/world/robot/pole", "/series/state"], 12, 0.01)
 
 
 def test_interrupted_run_leaves_a_readable_recording_up_to_its_last_step(tmp_path):
@@ -171,7 +181,7 @@ def test_batched_episodes_record_episode_zero(tmp_path):
     with Recorder(model, path, best=4, random=2) as rec:
         episode = simulate(controller(model, swingup_cost(model), 3.0), model, x0, 0.05, observers=[rec])
     rows, _, _ = read(path)
-    np.testing.assert_allclose(np.ravel(rows["/series/state/q2"]["Scalars:scalars"]), episode.states[0, :-1, 2],
+    np.testing.assert_allclose(np.asarray(rows["/series/state"]["Scalars:scalars"]), episode.states[0, :-1],
                                atol=1e-6)
     assert {len(r) for r in rows["/world/rollouts"]["LineStrips3D:strips"]} == {6}
 
@@ -185,7 +195,7 @@ def test_planar_arm_recording_shows_the_arm_the_target_and_end_effector_paths(tm
         simulate(ctrl, arm, arm.hanging(), 0.5, observers=[rec])
     rows, static, _ = read(path)
     assert "/world/target" in static and "/world/robot/link3/visual_3" in static
-    assert_one_row_per_step(rows, ["/world/robot/link3", "/world/rollouts", "/series/state/joint3"], 10, 0.05)
+    assert_one_row_per_step(rows, ["/world/robot/link3", "/world/rollouts", "/series/state"], 10, 0.05)
 
 
 def test_recorder_needs_kept_states_and_checks_its_arguments(tmp_path):

@@ -50,7 +50,7 @@ def test_a_run_records_by_default(tmp_path):
     assert metrics["status"] == "ok"
     steps, views = rows(tmp_path / "recording.rrd")
     for entity in ("/world/robot/cart", "/world/robot/pole", "/world/rollouts", "/world/plan", "/world/tip_trail",
-                   "/series/state/theta", "/series/control/F", "/series/sampler/ess", "/series/timing/compute_ms"):
+                   "/series/state", "/series/control", "/series/sampler/ess", "/series/timing/compute_ms"):
         assert steps[entity] == list(range(10)), entity
     assert {"world", "series/state", "series/control"} <= views
 

@@ -19,7 +19,9 @@ Entities (world: the plane point ``(x, y)`` of the systems' conventions, x right
 - ``world/plan``: the tip path of the updated (nominal) plan, in white (see ``plan`` of :class:`Recorder`);
 - ``world/target``: a target point, if given;
 - ``world/workspace``: the circle the chain can reach around its base (static, faint);
-- ``series/state/<name>``, ``series/control/<name>``, ``series/cost/running``, ``series/sampler/ess``,
+- ``series/state`` and ``series/control`` (one series per component, named after the system's ``state_names``
+  and ``control_names``: one entity each, so that a write adds one chunk for the state, not one per
+  component), ``series/cost/running``, ``series/sampler/ess``,
   ``series/sampler/free_energy``, ``series/sampler/clamped``, ``series/timing/compute_ms``.
 
 A default blueprint is stored in the file: the 3D view beside the time series, its camera looking at the
@@ -211,9 +213,8 @@ class Recorder:
         log("world/rollouts", rr.LineStrips3D.from_fields(radii=[0.004]), static=True)
         log("world/plan", rr.LineStrips3D.from_fields(radii=[0.012], colors=[[255, 255, 255]]), static=True)
         log("world/tip_trail", rr.LineStrips3D.from_fields(radii=[0.006], colors=[[230, 120, 40]]), static=True)
-        for group, names in (("state", self.state_names), ("control", self.control_names)):
-            for name in names:
-                log(f"series/{group}/{name}", rr.SeriesLines(names=[name]), static=True)
+        log("series/state", rr.SeriesLines(names=list(self.state_names)), static=True)
+        log("series/control", rr.SeriesLines(names=list(self.control_names)), static=True)
         log("series/cost/running", rr.SeriesLines(names=["running cost"]), static=True)
         for name in _SAMPLER_SERIES:
             log(f"series/sampler/{name}", rr.SeriesLines(names=[name.replace("_", " ")]), static=True)
@@ -323,9 +324,7 @@ class Recorder:
         for i, link in enumerate(self.drawn_links):
             M = poses[:, i]
             columns[f"world/robot/{link}"] = rr.Transform3D.columns(translation=M[:, :3, 3], mat3x3=M[:, :3, :3])
-        scalars = {f"series/state/{name}": x[:, i] for i, name in enumerate(self.state_names)}
-        scalars |= {f"series/control/{name}": u[:, i] for i, name in enumerate(self.control_names)}
-        scalars["series/cost/running"] = running
+        scalars = {"series/state": x, "series/control": u, "series/cost/running": running}  # (n, nx), (n, nu), (n,)
         sampler = torch.tensor([[_scalar(v) for v in b["sampler"]] for b in buf], dtype=torch.float64)
         scalars |= {f"series/sampler/{name}": sampler[:, i] for i, name in enumerate(_SAMPLER_SERIES)}
         scalars["series/timing/compute_ms"] = torch.tensor([b["compute_ms"] for b in buf])
