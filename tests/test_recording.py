@@ -10,8 +10,9 @@ from rerun.chunk import RrdReader
 
 from torch_mppi import MPPI, GaussianNoise, simulate, swingup_cost
 from torch_mppi.costs import reach_cost
-from torch_mppi.recording import Recorder, weight_colors
-from torch_mppi.systems import Acrobot, CartPole, PlanarArm
+from torch_mppi.kinematics import Kinematics
+from torch_mppi.recording import Recorder, planar_tip, weight_colors
+from torch_mppi.systems import Acrobot, Arm7, CartPole, PlanarArm
 
 SERIES = ["series/cost/running", "series/sampler/clamped", "series/sampler/ess", "series/sampler/free_energy",
           "series/timing/compute_ms"]
@@ -221,3 +222,26 @@ def test_the_view_frames_the_reach_of_each_system():
 
     for system, radius in ((Acrobot(), 2.0), (CartPole(), 1.0), (PlanarArm(), 1.2)):
         assert reach(Kinematics.of(system)) == pytest.approx(radius, rel=1e-6)
+
+
+def test_planar_tip_is_the_urdf_end_link_where_the_system_has_a_closed_form():
+    """The sampled tip paths are drawn with the system's own tip where it is the URDF's end link in the plane,
+    and with forward kinematics elsewhere (the 7-joint arm moves out of the plane)."""
+    g = torch.Generator().manual_seed(3)
+    for system in (Acrobot(), CartPole(), PlanarArm()):
+        kin = Kinematics.of(system)
+        tip = planar_tip(system, kin)
+        assert tip is not None, type(system).__name__
+        x = 3.0 * torch.randn(50, system.nx, generator=g)
+        fk = kin.positions(kin.joints(x), [kin.end_link])[..., 0, :]
+        torch.testing.assert_close(tip(x), fk, atol=1e-5, rtol=0)
+    assert planar_tip(Arm7(), Kinematics.of(Arm7())) is None
+
+
+def test_a_tip_that_is_not_the_urdf_end_link_is_not_used():
+    class Shifted(Acrobot):
+        def tip(self, x):
+            return super().tip(x) + 0.01
+
+    model = Shifted()
+    assert planar_tip(model, Kinematics.of(model)) is None

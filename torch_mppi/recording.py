@@ -99,6 +99,38 @@ def default_blueprint(radius: float = 2.0) -> rrb.Blueprint:
     return rrb.Blueprint(rrb.Horizontal(view3d, series, column_shares=[3, 2]), collapse_panels=True)
 
 
+def planar_tip(system, kinematics: Kinematics, atol: float = 1e-4):
+    """The world position ``(x, 0, y)`` of the system's own tip, ``(..., nx) -> (..., 3)``, where the system
+    has one and it is the URDF's end link in the plane (checked once, on 16 seeded random states); else None.
+
+    Drawing a step's sampled tip paths takes hundreds of tip positions: a closed form costs a few elementwise
+    operations, forward kinematics a chain of 4 x 4 products per state (on a 2-core CPU about 0.5 ms a step of
+    the default acrobot recording).
+    """
+    tip = getattr(system, "tip", None)
+    if not callable(tip):
+        return None
+    g = torch.Generator().manual_seed(0)
+    x = (2.0 * torch.rand(16, system.nx, generator=g, dtype=kinematics.dtype) - 1.0).to(kinematics.device)
+    try:
+        with torch.no_grad():
+            plane = tip(x.to(system.dtype))
+            world = kinematics.positions(kinematics.joints(x), [kinematics.end_link])[..., 0, :]
+    except NotImplementedError:
+        return None
+    if plane.shape != (16, 2):
+        return None
+    expected = torch.stack((plane[..., 0], torch.zeros_like(plane[..., 0]), plane[..., 1]), dim=-1)
+    if not torch.allclose(expected.to(world.dtype), world, atol=atol, rtol=0.0):
+        return None
+
+    def world_tip(states: Tensor) -> Tensor:
+        p = tip(states)
+        return torch.stack((p[..., 0], torch.zeros_like(p[..., 0]), p[..., 1]), dim=-1)
+
+    return world_tip
+
+
 def _first(t: Tensor, trailing: int) -> Tensor:
     """Episode 0 of a tensor with batch dimensions before its last ``trailing`` dimensions."""
     return t.reshape((-1, *t.shape[t.ndim - trailing:]))[0] if t.ndim > trailing else t
@@ -166,6 +198,7 @@ class Recorder:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.kinematics = Kinematics.of(system)  # the system's dtype (float32 is plenty for drawing)
+        self._tip = planar_tip(system, self.kinematics)
         visuals = self.kinematics.visuals()
         self.drawn_links = list(dict.fromkeys(v.link for v in visuals))
         self.generator = torch.Generator().manual_seed(seed)
@@ -304,10 +337,15 @@ class Recorder:
         links = [*self.drawn_links, self.kinematics.end_link]
         on = self.system.device  # the kinematics and the cost live on the system's device
         with torch.no_grad():
-            T = self.kinematics.transforms(self.kinematics.joints(batch), links)
             running = self._cost.running(x_next.to(on), u.to(on)).reshape(n).cpu()
+            if self._tip is None:  # forward kinematics of every drawn state
+                T = self.kinematics.transforms(self.kinematics.joints(batch), links)
+                tips = T[:, -1, :3, 3]
+            else:  # of the states x_k only; the sampled paths' tips from the system's own tip
+                T = self.kinematics.transforms(self.kinematics.joints(x), links)
+                tips = torch.cat((T[:, -1, :3, 3], self._tip(batch[n:].to(on)).to(T.dtype)))
             poses = T[:n, :-1].cpu().numpy().astype(np.float32)  # the drawn links at x_k
-            tips = T[:, -1, :3, 3].cpu().numpy().astype(np.float32)  # the tip of every drawn state
+            tips = tips.cpu().numpy().astype(np.float32)  # the tip of every drawn state
         starts = np.repeat(tips[:n, None], s, axis=0)  # each step's rollouts start at its x_k
         rollout_tips = np.concatenate((starts, tips[n : n + n * s * (p - 1)].reshape(n * s, p - 1, 3)), axis=1)
         history = np.concatenate((self._trail, tips[:n]))  # the trail so far, then this batch's tips
