@@ -5,6 +5,8 @@
     python experiments/bench.py --out bench.md  # also write the tables to a file
     python experiments/bench.py --only family   # every controller's compiled command beside MPPI's
     python experiments/bench.py --only costs    # one cost written four ways, and a model as a plain function
+    python experiments/bench.py --device cuda   # on a CUDA GPU: eager, compiled, graph-captured, pytorch_mppi;
+                                                # batched episodes (tables "gpu" and "gpu_episodes")
 
 Commands: for cart-pole and acrobot, K samples, T = 100 knots of 0.01 s with one model step per knot (Euler
 by default, ``--integrator rk4``), the swing-up cost of ``torch_mppi.costs.swingup_cost``, an absolute
@@ -14,6 +16,14 @@ temperature and the control-cost term, the same for both libraries: pytorch_mppi
 (``MPPI(compile=True)``); pytorch_mppi eager and with its ``.compile()`` (torch.compile of its dynamics and
 running cost). Timings alternate between the variants, round after round, in one process; the table gives
 medians. Compile time is excluded from them and quoted separately.
+
+On a GPU (``--device cuda``) the "gpu" table times this project's command eager, compiled without a CUDA graph
+and compiled as one CUDA graph (``cuda_graph=True``, the default there), and pytorch_mppi's eager command on the
+same GPU: the mean of many commands issued one after another between two synchronisations (CUDA events), in
+interleaved rounds, the medians of the rounds; the graph's latency (one command, synchronised) and each
+variant's peak GPU memory (``torch.cuda.max_memory_allocated`` above what was allocated before). The
+"gpu_episodes" table runs batched closed-loop episodes (E episodes x K samples, the plant on the GPU).
+``--budget SECONDS`` skips the rows that would start after that many seconds.
 """
 
 from __future__ import annotations
@@ -61,12 +71,12 @@ def peer_version() -> str:
         return "not installed"
 
 
-def make_ours(system, std, K, T, dtype, integrator, compile):
-    model = system(dtype=dtype)
+def make_ours(system, std, K, T, dtype, integrator, compile, device="cpu", cuda_graph=True):
+    model = system(dtype=dtype, device=device)
     return model, MPPI(
-        model, swingup_cost(model), GaussianNoise(model.nu, std=std, dtype=dtype), num_samples=K, horizon=T, dt=DT,
-        integrator=integrator, lambda_=LAMBDA, temperature="absolute", information_cost=True, keep_nominal=False,
-        keep_zero=True, compile=compile,
+        model, swingup_cost(model), GaussianNoise(model.nu, std=std, dtype=dtype, device=device), num_samples=K,
+        horizon=T, dt=DT, integrator=integrator, lambda_=LAMBDA, temperature="absolute", information_cost=True,
+        keep_nominal=False, keep_zero=True, compile=compile, cuda_graph=cuda_graph,
     )
 
 
@@ -76,7 +86,7 @@ def make_peer(pm, model, std, K, T, integrator, compile):
         lambda x, u: step(model, x, u, DT), lambda x, u: cost.running(x, u) * DT, model.nx,
         torch.eye(model.nu, dtype=model.dtype) * std**2, num_samples=K, horizon=T, lambda_=LAMBDA,
         u_min=model.u_min, u_max=model.u_max, terminal_state_cost=lambda s, a: cost.terminal(s[..., -1, :]),
-        sample_null_action=True,
+        sample_null_action=True, device=model.device,
     )
     if compile:
         import torch._dynamo as dynamo
@@ -375,6 +385,196 @@ def family_table(args) -> str:
             "(one iteration per command):\n\n" + "\n".join(rows))
 
 
+class Device:
+    """Timing and memory on ``device``: a CUDA GPU runs its work after the host issued it, so a time is taken
+    between two synchronisations (CUDA events) and memory is the caching allocator's; on a CPU plain clocks."""
+
+    def __init__(self, name: str) -> None:
+        self.device = torch.device(name)
+        self.cuda = self.device.type == "cuda"
+
+    def sync(self) -> None:
+        if self.cuda:
+            torch.cuda.synchronize(self.device)
+
+    def mean_seconds(self, fn, n: int) -> float:
+        """Seconds per call of ``fn``, ``n`` calls issued one after another."""
+        self.sync()
+        if self.cuda:
+            start, end = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+            start.record()
+            for _ in range(n):
+                fn()
+            end.record()
+            end.synchronize()
+            return start.elapsed_time(end) / 1e3 / n
+        start = time.perf_counter()
+        for _ in range(n):
+            fn()
+        return (time.perf_counter() - start) / n
+
+    def latency(self, fn, n: int) -> float:
+        """The median seconds of one call of ``fn`` that is waited for (``n`` of them)."""
+        times = []
+        for _ in range(n):
+            self.sync()
+            start = time.perf_counter()
+            fn()
+            self.sync()
+            times.append(time.perf_counter() - start)
+        return statistics.median(times)
+
+    def peak_mb(self, fn) -> float:
+        """Megabytes allocated at the peak of ``fn()`` above what was allocated before (NaN on a CPU)."""
+        if not self.cuda:
+            fn()
+            return float("nan")
+        self.sync()
+        torch.cuda.reset_peak_memory_stats(self.device)
+        base = torch.cuda.memory_allocated(self.device)
+        fn()
+        self.sync()
+        return (torch.cuda.max_memory_allocated(self.device) - base) / 1e6
+
+    def describe(self) -> str:
+        if not self.cuda:
+            return f"CPU ({os.cpu_count()} CPUs, {torch.get_num_threads()} threads)"
+        try:
+            import triton
+
+            triton_version = f", triton {triton.__version__}"
+        except ImportError:
+            triton_version = ""
+        return f"{torch.cuda.get_device_name(self.device)}, CUDA {torch.version.cuda}{triton_version}"
+
+
+class Budget:
+    """``--budget``: whether a row may still start (rows started after the budget are listed as skipped)."""
+
+    def __init__(self, seconds: float | None) -> None:
+        self.seconds, self.start = seconds, time.perf_counter()
+
+    def left(self) -> bool:
+        return self.seconds is None or time.perf_counter() - self.start < self.seconds
+
+
+GPU_TARGETS = ((16384, 0.4), (65536, 1.0))  # acrobot float32 T = 100: graph-captured command (ms) at most
+GPU_PEER_TARGET = (16384, 20.0)  # ... and at least this many times faster than pytorch_mppi's command
+
+
+def gpu_table(args) -> str:
+    """One command on ``--device``: this project's eager, compiled (no CUDA graph) and graph-captured command and
+    pytorch_mppi's eager command, for each system, dtype and K of ``--gpu-samples``."""
+    dev, pm, budget = Device(args.device), peer_module(), args.budget_clock
+    header = ("| system | dtype | K | eager (ms) | compiled (ms) | graph (ms) | peer eager (ms) | graph vs compiled "
+              "| graph vs eager | graph vs peer | graph latency (ms) | peak MB eager / compiled / graph / peer "
+              "| first command s (compiled / graph) |")
+    rows = [header, "|" + "---|" * (header.count("|") - 1)]
+    measured = {}
+    for name in args.systems:
+        system, std = SYSTEMS[name]
+        for dtype in args.gpu_dtypes:
+            for K in args.gpu_samples:
+                label = f"| {name} | {str(dtype).removeprefix('torch.')} | {K} |"
+                if not budget.left():
+                    rows.append(label + " skipped: over the time budget |")
+                    print(rows[-1], flush=True)
+                    continue
+                model, eager = make_ours(system, std, K, args.horizon, dtype, args.integrator, False, dev.device)
+                _, plain = make_ours(system, std, K, args.horizon, dtype, args.integrator, True, dev.device, False)
+                _, graphed = make_ours(system, std, K, args.horizon, dtype, args.integrator, True, dev.device, True)
+                x = model.hanging() + 0.1
+                fns = {"eager": lambda c=eager, x=x: c.command(x), "compiled": lambda c=plain, x=x: c.command(x),
+                       "graph": lambda c=graphed, x=x: c.command(x)}
+                if pm is not None:
+                    peer = make_peer(pm, model, std, K, args.horizon, args.integrator, False)
+                    fns["peer"] = lambda c=peer, x=x: c.command(x)
+                first, peak, estimate = {}, {}, {}
+                for v, fn in fns.items():
+                    first[v] = first_call(lambda fn=fn: (fn(), dev.sync()))
+                    peak[v] = dev.peak_mb(lambda fn=fn: [fn() for _ in range(2)])
+                    estimate[v] = dev.mean_seconds(fn, 3)
+                if not (plain.compiled and graphed.compiled):
+                    raise SystemExit(f"{name} K={K}: the command did not compile")
+                if dev.cuda and (graphed.engine.graphed is None or graphed.engine.graphed.failed):
+                    raise SystemExit(f"{name} K={K}: the command was not captured as a CUDA graph")
+                times: dict[str, list[float]] = {v: [] for v in fns}
+                for _ in range(args.rounds):
+                    for v, fn in fns.items():
+                        n = max(3, min(500, int(args.gpu_seconds / max(estimate[v], 1e-6))))
+                        times[v].append(dev.mean_seconds(fn, n))
+                t = {v: statistics.median(ts) * 1e3 for v, ts in times.items()}
+                lat = dev.latency(fns["graph"], 30) * 1e3
+                pe = t.get("peer", float("nan"))
+                measured[(name, str(dtype), K)] = (t["graph"], pe)
+                mem = " / ".join(f"{peak.get(v, float('nan')):.0f}" for v in ("eager", "compiled", "graph", "peer"))
+                rows.append(f"{label} {t['eager']:.3f} | {t['compiled']:.3f} | {t['graph']:.3f} | {pe:.3f} "
+                            f"| {t['compiled'] / t['graph']:.2f}x | {t['eager'] / t['graph']:.1f}x "
+                            f"| {pe / t['graph']:.1f}x | {lat:.3f} | {mem} "
+                            f"| {first['compiled']:.1f} / {first['graph']:.1f} |")
+                print(rows[-1], flush=True)
+                del eager, plain, graphed, fns
+                if pm is not None:
+                    del peer
+    text = "\n".join(rows)
+    targets = ["| target | measured | met |", "|---|---|---|"]
+    for K, ms in GPU_TARGETS:
+        got = measured.get(("acrobot", "torch.float32", K))
+        if got is not None:
+            targets.append(f"| acrobot float32 K={K} graph-captured command <= {ms} ms | {got[0]:.3f} ms "
+                           f"| {'yes' if got[0] <= ms else 'no'} |")
+    K, factor = GPU_PEER_TARGET
+    got = measured.get(("acrobot", "torch.float32", K))
+    if got is not None and math.isfinite(got[1]):
+        ratio = got[1] / got[0]
+        targets.append(f"| acrobot float32 K={K} >= {factor:g}x pytorch_mppi's command | {ratio:.1f}x "
+                       f"| {'yes' if ratio >= factor else 'no'} |")
+    if len(targets) > 2 and dev.cuda:
+        text += "\n\nTargets:\n\n" + "\n".join(targets)
+    return text
+
+
+def gpu_episodes_table(args) -> str:
+    """E x K batched closed-loop episodes on ``--device``: the README's acrobot controller (float32) with
+    ``--gpu-episode-samples`` samples for each of ``--gpu-episodes`` episodes, the plant (its masses drawn per
+    episode) on the same device, compiled with and without the CUDA graph."""
+    dev, budget = Device(args.device), args.budget_clock
+    E, K, duration = args.gpu_episodes, args.gpu_episode_samples, args.batch_duration
+    rows = ["| E x K episodes | command | simulated s per wall s | samples x model steps per s | command p50 (ms) "
+            "| peak MB |", "|---|---|---|---|---|---|"]
+    for graph in (True, False):
+        label = f"| {E} x {K} | {'graph' if graph else 'compiled'} |"
+        if not budget.left():
+            rows.append(label + " skipped: over the time budget |")
+            continue
+        model = Acrobot(u_max=20.0, device=dev.device)
+        ctrl = MPPI(model, swingup_cost(model), GaussianNoise(1, std=3.0, device=dev.device), num_samples=K,
+                    horizon=10, dt=0.05, control_dt=0.01, lambda_=0.1, temperature="relative", compile=True,
+                    cuda_graph=graph)
+        plant = mismatched(model, 0.1, mode="uniform", batch_shape=(E,), generator=torch.Generator().manual_seed(0))
+        x0 = model.hanging().expand(E, model.nx).contiguous()
+        simulate(ctrl, plant, x0, duration=0.03)  # compiles (and captures) outside the timing
+        holder = {}
+
+        def episode(ctrl=ctrl, plant=plant, x0=x0, holder=holder):
+            start = time.perf_counter()
+            holder["episode"] = simulate(ctrl, plant, x0, duration=duration, control_noise_std=1.0)
+            holder["wall"] = time.perf_counter() - start
+
+        peak = dev.peak_mb(episode)
+        wall, ep = holder["wall"], holder["episode"]
+        steps = ep.commands.shape[-2]
+        rate = E * K * steps * ctrl.horizon / wall  # samples x knots (one model step each) per second
+        rows.append(f"{label} {E * duration / wall:.1f} | {rate:.3g} | {float(ep.compute_time.median()) * 1e3:.3f} "
+                    f"| {peak:.0f} |")
+        print(rows[-1], flush=True)
+    return (f"Batched episodes on {dev.describe()} ({duration} s each, acrobot, float32, horizon 10, RK4):\n\n"
+            + "\n".join(rows))
+
+
+CPU_TABLES = ("commands", "targets", "episodes", "fresh", "family", "costs")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="acrobot, K in {1024, 4096}, float32")
@@ -388,15 +588,33 @@ def main() -> None:
     parser.add_argument("--batch-duration", type=float, default=1.0, help="seconds of each batched episode")
     parser.add_argument("--sequential", type=int, default=8, help="episodes run one after another")
     parser.add_argument("--target-commands", type=int, default=1000, help="commands timed for the targets table")
-    tables = ["commands", "targets", "episodes", "fresh", "family", "costs"]
+    parser.add_argument("--device", default="cpu", help="cpu or cuda (on cuda: the tables gpu and gpu_episodes)")
+    parser.add_argument("--gpu-samples", nargs="+", type=int, default=[1024, 4096, 16384, 65536, 262144],
+                        help="K of the gpu table")
+    parser.add_argument("--gpu-dtypes", nargs="+", default=["float32"], choices=["float32", "float64"])
+    parser.add_argument("--gpu-seconds", type=float, default=0.2, help="seconds of each timed block (gpu table)")
+    parser.add_argument("--gpu-episodes", type=int, default=64, help="E of the gpu_episodes table")
+    parser.add_argument("--gpu-episode-samples", type=int, default=4096, help="K of the gpu_episodes table")
+    parser.add_argument("--budget", type=float, help="seconds after which no new row of a gpu table starts")
+    tables = [*CPU_TABLES, "gpu", "gpu_episodes"]
     parser.add_argument("--skip", nargs="*", default=[], choices=tables)
     parser.add_argument("--only", choices=tables,
                         help="run this table alone (with --only costs: acrobot, K = 1024 and 4096, float32)")
     parser.add_argument("--family-samples", nargs="+", type=int, default=[4096], help="K of the controllers table")
     parser.add_argument("--out", type=Path, help="also write the tables (Markdown) here")
     args = parser.parse_args()
+    if args.device not in ("cpu", "cuda"):
+        raise SystemExit(f"--device={args.device!r} is not accepted: cpu or cuda is")
+    if args.device == "cuda" and not torch.cuda.is_available():
+        raise SystemExit(f"--device=cuda is not accepted: no CUDA GPU is visible to torch {torch.__version__}; cpu is")
     if args.only:
         args.skip = [t for t in tables if t != args.only]
+    elif args.device == "cuda":  # the other tables measure the CPU
+        args.skip = sorted(set(args.skip) | set(CPU_TABLES))
+    else:
+        args.skip = sorted(set(args.skip) | {"gpu", "gpu_episodes"})
+    args.gpu_dtypes = [getattr(torch, d) for d in args.gpu_dtypes]
+    args.budget_clock = Budget(args.budget)
     if args.quick or args.only == "costs":
         args.systems, args.samples, args.dtypes = ["acrobot"], [1024, 4096], ["float32"]
     args.dtypes = [getattr(torch, d) for d in args.dtypes]
@@ -405,6 +623,8 @@ def main() -> None:
     pm = peer_module()
     intro = (f"torch {torch.__version__}, {args.threads} threads, {os.cpu_count()} CPUs; T = {args.horizon}, "
              f"{args.integrator}; pytorch_mppi {peer_version() if pm else 'not installed'}")
+    if "gpu" not in args.skip or "gpu_episodes" not in args.skip:
+        intro += f"; device {Device(args.device).describe()}"
     print(intro, flush=True)
     parts = [intro]
     if "commands" not in args.skip:
@@ -423,6 +643,12 @@ def main() -> None:
         print(parts[-1], flush=True)
     if "family" not in args.skip:
         parts.append(family_table(args))
+    if "gpu" not in args.skip:
+        parts.append(f"Milliseconds per command on {Device(args.device).describe()} (the mean of commands issued one "
+                     f"after another, medians of interleaved rounds); T = {args.horizon}, {args.integrator}:\n\n"
+                     + gpu_table(args))
+    if "gpu_episodes" not in args.skip:
+        parts.append(gpu_episodes_table(args))
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     parts.append(f"Peak resident memory of this benchmark process: {rss:.0f} MB.")
     text = "\n\n".join(parts) + "\n"

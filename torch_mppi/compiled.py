@@ -3,8 +3,9 @@
 A command runs the controller's stages, ``sample_stage`` -> ``rollout_stage`` -> ``finish_stage``, once per
 iteration. :class:`CompiledEngine` wraps a controller from outside: each stage is traced to a graph of ATen
 operations (``make_fx``) and compiled by TorchInductor (``torch._inductor.compile``, the compiler behind
-``torch.compile``) into fused C++ kernels (Triton on a GPU, not tried yet). The controller's state (its plan
-and whatever the variant adapts) goes in and comes out of the graphs as tensors, so nothing is frozen in them:
+``torch.compile``) into fused C++ kernels (Triton kernels on a CUDA GPU, where the whole command is then
+captured as one CUDA graph: :mod:`torch_mppi.cuda_graph`). The controller's state (its plan and whatever the
+variant adapts) goes in and comes out of the graphs as tensors, so nothing is frozen in them:
 
 - the rollout is compiled in *chunks* of a few model steps, one graph reused along the horizon (so the
   compile time does not grow with the horizon, and there is no graph per step);
@@ -41,6 +42,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from torch_mppi import cuda_graph
 from torch_mppi.controllers.base import state_tensors, use_compiled_engine
 from torch_mppi.inductor import compile_graph
 from torch_mppi.integrators import EVALUATIONS
@@ -160,6 +162,7 @@ class CompiledEngine:
         self._key: tuple | None = None
         self._graphs: dict[Any, Callable] = {}
         self._owner: str | None | bool = False  # the controller's fingerprint (None: not cacheable), False: not yet
+        self.graphed: cuda_graph.GraphedCommand | None = None  # the command as a CUDA graph (made on a GPU only)
 
     def _fingerprint(self) -> str | None:
         if self._owner is False:
@@ -184,11 +187,24 @@ class CompiledEngine:
         c = self.controller
         if self.active:
             try:
+                if cuda_graph.wanted(c, x):
+                    if self.graphed is None:
+                        self.graphed = cuda_graph.GraphedCommand(self)
+                    run = self.graphed.run(x, state, draws)  # None: capturing failed (warned), no graph from now on
+                    if run is not None:
+                        return run
                 return self._run_compiled(x, state, draws)
             except Exception as exc:  # noqa: BLE001 - any failure to compile or run compiled code
                 self.failed = True
                 warn_once(exc)
         return c.run_stages(x, state, draws, c.sample_stage, c.rollout_stage, c.finish_stage)
+
+    def command_key(self, x: Tensor, state: Any, draws: list[Tensor]) -> tuple:
+        """What the compiled graphs are specialised to: shapes, dtypes, device and the controller's
+        :meth:`~torch_mppi.controllers.SamplingController.compile_key` (compared with :func:`_same`)."""
+        c = self.controller
+        return (x.shape, x.dtype, x.device, draws[0].shape, draws[0].dtype, c.State,
+                *(t.shape for t in state_tensors(state)), *c.compile_key())
 
     def _call(self, name: Any, fn: Callable, inputs: list[Tensor], check: bool = True) -> tuple[Tensor, ...]:
         """Run the graph ``name`` (compiling ``fn`` first if needed) on ``inputs``, made contiguous unless
@@ -210,8 +226,7 @@ class CompiledEngine:
 
     def _run_compiled(self, x: Tensor, state: Any, draws: list[Tensor]) -> Any:
         c = self.controller
-        key = (x.shape, x.dtype, x.device, draws[0].shape, draws[0].dtype, c.State,
-               *(t.shape for t in state_tensors(state)), *c.compile_key())
+        key = self.command_key(x, state, draws)
         if self._key is None or not _same(key, self._key):
             self._key, self._graphs, self._owner = key, {}, False
 

@@ -227,7 +227,8 @@ class QuadraticState(StateCost):
         super().__init__(stage)
         self.system, self.wrap = system, wrap
         self.Q = _as_weight_matrix(weights, system.nx, system.dtype, system.device)
-        self.goal = system.upright() if goal is None else torch.as_tensor(goal, dtype=system.dtype)
+        self.goal = system.upright() if goal is None else torch.as_tensor(goal, dtype=system.dtype,
+                                                                                 device=system.device)
         self.diagonal = torch.diagonal(self.Q).clone() if bool((self.Q == torch.diag(torch.diagonal(
             self.Q))).all()) else None
 
@@ -291,7 +292,8 @@ class TipDistance(StateCost):
     def __init__(self, system: ControlAffineSystem, target: Tensor | None = None, stage: str = "running") -> None:
         super().__init__(stage)
         self.system = system
-        self.target = system.tip(system.upright()) if target is None else torch.as_tensor(target, dtype=system.dtype)
+        self.target = system.tip(system.upright()) if target is None else torch.as_tensor(
+            target, dtype=system.dtype, device=system.device)
 
     def value(self, x: Tensor) -> Tensor:
         d = self.system.tip(x) - self.target

@@ -311,8 +311,8 @@ class Kinematics:
         flat = q.reshape(-1, self.n_joints).to(dtype=self.dtype, device=self.device)
         T = self.chain.forward_kinematics_tensor(flat)  # (F, B, 4, 4)
         if links is not None:
-            idx = torch.as_tensor([self.link_names.index(n) for n in links], device=T.device)
-            T = T.index_select(0, idx)
+            idx = torch.tensor([self.link_names.index(n) for n in links])  # (to a GPU without waiting for it)
+            T = T.index_select(0, idx.to(T.device, non_blocking=True))
         return T.movedim(0, 1).reshape(*batch, T.shape[0], 4, 4)
 
     def positions(self, q: Tensor, links: Sequence[str] | None = None) -> Tensor:

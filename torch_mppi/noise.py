@@ -5,7 +5,9 @@ Sampling is split in two, so that the random numbers of a compiled command are t
 :meth:`GaussianNoise.transform` turns it into perturbations with plain tensor operations (compilable).
 With ``rng="counter"`` (the default) the draw is one 32-bit key and the normals are computed from it by a
 counter-based generator (a 32-bit integer hash of each element's index, then Box-Muller): cheap, parallel,
-and identical in eager and compiled code. ``rng="torch"`` draws the normals with ``torch.randn`` instead.
+and identical in eager and compiled code. A controller draws its keys from a CPU generator on every device
+(the key reaches a GPU as the value of a fill, not a copy), so a seed gives the same normals on a CPU and a
+GPU. ``rng="torch"`` draws the normals with ``torch.randn`` instead (on a GPU from its own generator).
 """
 
 from __future__ import annotations
@@ -132,7 +134,11 @@ class GaussianNoise:
         """What :meth:`transform` needs from ``generator`` for perturbations of shape ``(*shape, nu)``."""
         if self.rng == "counter":
             device = self.sigma.device
-            return torch.randint(-(2**31), 2**31 - 1, (), generator=generator, dtype=torch.int32, device=device)
+            drawn_on = device if generator is None else generator.device
+            key = torch.randint(-(2**31), 2**31 - 1, (), generator=generator, dtype=torch.int32, device=drawn_on)
+            if drawn_on != device:  # a CPU generator's key for a GPU's noise: a fill of the value, no copy
+                key = torch.full((), int(key), dtype=torch.int32, device=device)
+            return key
         return torch.randn(*shape, self.rank, generator=generator, dtype=self.sigma.dtype, device=self.sigma.device)
 
     def standard(self, shape: tuple[int, ...], drawn: Tensor) -> Tensor:

@@ -8,6 +8,7 @@ model (:func:`mismatched`), and optional process noise; it is integrated with RK
 
 from __future__ import annotations
 
+import time
 from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -150,7 +151,9 @@ def mismatched(
 def _plant_step(plant: ControlAffineSystem, cost: Cost, substeps: int, h: float) -> Callable[..., tuple[Tensor, ...]]:
     """``(x, u, u_plant, w, *params) -> (x_next, q(x_next, u))``: RK4 substeps of the plant, process noise ``w``
     on the velocities (an empty ``w`` for none); ``params`` (optional) replace the plant's parameters."""
-    names, vel = list(plant.params), list(plant.velocity_index)
+    names = list(plant.params)
+    vel = torch.tensor(list(plant.velocity_index), dtype=torch.int64, device=plant.device)  # (made once: on a GPU
+    # a tensor from a list is a copy that waits for the device)
 
     def step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor, *params: Tensor) -> tuple[Tensor, Tensor]:
         model = plant.replace(**dict(zip(names, params))) if params else plant
@@ -158,7 +161,7 @@ def _plant_step(plant: ControlAffineSystem, cost: Cost, substeps: int, h: float)
         for _ in range(substeps):
             x_next = rk4(model, x_next, u_plant, h)
         if w.numel():
-            x_next = x_next.index_add(-1, torch.tensor(vel, device=x.device), w)
+            x_next = x_next.index_add(-1, vel, w)
         return x_next, cost.running(x_next, u)
 
     return step
@@ -245,9 +248,14 @@ def simulate(
 
     compile_start = compiled_so_far()
     no_noise = x.new_zeros(0)
+    on_gpu = x.device.type == "cuda"
     for k in range(steps):
         before = compiled_so_far()
+        start = time.perf_counter()
         u, info = controller.command(x)
+        if on_gpu:  # a GPU runs the command after it returned: its time is until the device is done with it
+            torch.cuda.synchronize(x.device)
+            info.wall_time = time.perf_counter() - start
         compiling = compiled_so_far() - before  # inside the command's wall time
         noise = control_noise_std * torch.randn(u.shape, generator=gen, dtype=u.dtype, device=u.device)
         u_plant = u + noise

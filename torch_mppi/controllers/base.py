@@ -106,6 +106,10 @@ class SamplingController:
             the eager command, much faster for many samples. Where compiling fails, a warning is given once
             and the command runs eagerly. Time spent compiling is in :attr:`compile_seconds`.
         compile_chunk: model steps per compiled piece of the rollout (default: chosen from the integrator).
+        cuda_graph: with ``compile`` and a model on a CUDA GPU, capture the whole compiled command as one CUDA
+            graph and replay it each command (:mod:`torch_mppi.cuda_graph`); recaptured when a shape or a setting
+            changes. Where capturing fails, a warning is given once and the command runs compiled without the
+            graph. Never used on a CPU.
     """
 
     #: the name of ``controller=NAME`` in the app (registered when the class is defined)
@@ -116,7 +120,7 @@ class SamplingController:
     compilable: ClassVar[bool] = True
     #: attributes that change while the controller runs (not settings: they do not key compiled graphs)
     RUNTIME = frozenset({"state", "generator", "engine", "last_samples", "last_weights", "last_updated_plan",
-                         "kept_plan_count", "_diag_names", "_settings_version"})
+                         "kept_plan_count", "_kept_plans", "_diag_names", "_settings_version", "cuda_graph"})
 
     def __setattr__(self, name: str, value: Any) -> None:
         if name not in self.RUNTIME:  # a setting: compiled graphs built before it changed are stale
@@ -151,6 +155,7 @@ class SamplingController:
         seed: int = 0,
         compile: bool = False,
         compile_chunk: int | None = None,
+        cuda_graph: bool = True,
     ) -> None:
         self.num_samples = _checks.at_least("num_samples", num_samples, 1)
         self.horizon = _checks.at_least("horizon", horizon, 1)
@@ -186,7 +191,11 @@ class SamplingController:
         self.round_scales = [torch.tensor(self.noise_decay**i, dtype=model.dtype, device=model.device)
                              for i in range(self.iterations)]  # the noise's scale in each round
         self.compile_chunk = None if compile_chunk is None else _checks.at_least("compile_chunk", compile_chunk, 1)
-        self.generator = torch.Generator(device=model.device).manual_seed(seed)
+        self.cuda_graph = bool(cuda_graph)
+        # the counter-based generator's keys come from a CPU generator on every device (a GPU's generator gives
+        # other numbers for a seed): the same seed gives the same commands on a CPU and a GPU
+        keys_on = "cpu" if getattr(self.noise, "rng", None) == "counter" else model.device
+        self.generator = torch.Generator(device=keys_on).manual_seed(seed)
         self.state: Any = None
         self.last_samples: Samples | None = None
         self.last_weights: Tensor | None = None  # (..., K) the last update's weights, for recording
@@ -213,6 +222,16 @@ class SamplingController:
     def compiled(self) -> bool:
         """Whether commands run compiled (``compile=True``, a compilable variant, and compiling succeeded)."""
         return bool(self.engine.active)
+
+    @property
+    def kept_plan_count(self) -> int:
+        """Rounds since :meth:`reset` that kept the previous state (every sample non-finite), over the batch.
+        Counted on the model's device: reading it waits for the commands issued so far."""
+        return int(self._kept_plans)
+
+    @kept_plan_count.setter
+    def kept_plan_count(self, value: int) -> None:
+        self._kept_plans = value
 
     @property
     def plan(self) -> Tensor | None:
@@ -436,7 +455,7 @@ class SamplingController:
         with torch.no_grad():
             run = self.engine.run(x, self.state, draws)
         self.state = run.state
-        self.kept_plan_count += int(run.diagnostics["kept_plan"].sum())
+        self._kept_plans = self._kept_plans + run.diagnostics["kept_plan"].sum()  # (on the device: no wait)
         self.last_samples = Samples(run.knots, run.cost, run.states, run.clamped, plan=run.plan)
         self.last_weights, self.last_updated_plan = run.weights, run.updated_plan
         d = run.diagnostics
