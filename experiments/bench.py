@@ -486,18 +486,22 @@ def gpu_table(args) -> str:
                 x = model.hanging() + 0.1
                 fns = {"eager": lambda c=eager, x=x: c.command(x), "compiled": lambda c=plain, x=x: c.command(x),
                        "graph": lambda c=graphed, x=x: c.command(x)}
+                peer = None
                 if pm is not None:
-                    peer = make_peer(pm, model, std, K, args.horizon, args.integrator, False)
-                    fns["peer"] = lambda c=peer, x=x: c.command(x)
+                    try:
+                        peer = make_peer(pm, model, std, K, args.horizon, args.integrator, False)
+                        peer.command(x)
+                        fns["peer"] = lambda c=peer, x=x: c.command(x)
+                    except Exception as exc:  # noqa: BLE001 - the row without the peer, and why
+                        print(f"pytorch_mppi on {dev.device} failed: {type(exc).__name__}: {exc}", flush=True)
                 first, peak, estimate = {}, {}, {}
                 for v, fn in fns.items():
                     first[v] = first_call(lambda fn=fn: (fn(), dev.sync()))
                     peak[v] = dev.peak_mb(lambda fn=fn: [fn() for _ in range(2)])
                     estimate[v] = dev.mean_seconds(fn, 3)
-                if not (plain.compiled and graphed.compiled):
-                    raise SystemExit(f"{name} K={K}: the command did not compile")
+                notes = [] if plain.compiled and graphed.compiled else ["not compiled: eager"]
                 if dev.cuda and (graphed.engine.graphed is None or graphed.engine.graphed.failed):
-                    raise SystemExit(f"{name} K={K}: the command was not captured as a CUDA graph")
+                    notes.append("graph not captured: compiled without it")
                 times: dict[str, list[float]] = {v: [] for v in fns}
                 for _ in range(args.rounds):
                     for v, fn in fns.items():
@@ -506,16 +510,16 @@ def gpu_table(args) -> str:
                 t = {v: statistics.median(ts) * 1e3 for v, ts in times.items()}
                 lat = dev.latency(fns["graph"], 30) * 1e3
                 pe = t.get("peer", float("nan"))
-                measured[(name, str(dtype), K)] = (t["graph"], pe)
+                if not notes:
+                    measured[(name, str(dtype), K)] = (t["graph"], pe)
                 mem = " / ".join(f"{peak.get(v, float('nan')):.0f}" for v in ("eager", "compiled", "graph", "peer"))
-                rows.append(f"{label} {t['eager']:.3f} | {t['compiled']:.3f} | {t['graph']:.3f} | {pe:.3f} "
+                note = f" ({'; '.join(notes)})" if notes else ""
+                rows.append(f"{label} {t['eager']:.3f} | {t['compiled']:.3f} | {t['graph']:.3f}{note} | {pe:.3f} "
                             f"| {t['compiled'] / t['graph']:.2f}x | {t['eager'] / t['graph']:.1f}x "
                             f"| {pe / t['graph']:.1f}x | {lat:.3f} | {mem} "
                             f"| {first['compiled']:.1f} / {first['graph']:.1f} |")
                 print(rows[-1], flush=True)
-                del eager, plain, graphed, fns
-                if pm is not None:
-                    del peer
+                del eager, plain, graphed, fns, peer
     text = "\n".join(rows)
     targets = ["| target | measured | met |", "|---|---|---|"]
     for K, ms in GPU_TARGETS:

@@ -213,6 +213,46 @@ def test_no_command_reads_a_tensor_on_the_host(name):
         colored.engine.run(mode.from_tensor(x[0]), colored.state, [colored.draw(())])
 
 
+def _to_meta(obj, seen=None):
+    """``obj`` with every tensor it holds (through this package's objects, dicts, lists, tuples) on the meta
+    device, in place: shapes without values, on a device of its own."""
+    seen = set() if seen is None else seen
+    if isinstance(obj, torch.Tensor):
+        return obj.to("meta")
+    if isinstance(obj, torch.Generator) or id(obj) in seen:
+        return obj
+    seen.add(id(obj))
+    if isinstance(obj, dict):
+        for k in list(obj):
+            obj[k] = _to_meta(obj[k], seen)
+    elif isinstance(obj, list):
+        obj[:] = [_to_meta(v, seen) for v in obj]
+    elif type(obj) is tuple:
+        return tuple(_to_meta(v, seen) for v in obj)
+    elif type(obj).__module__.startswith("torch_mppi") and hasattr(obj, "__dict__"):
+        for k, v in list(vars(obj).items()):
+            object.__setattr__(obj, k, _to_meta(v, seen))
+    return obj
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_every_tensor_of_a_command_is_on_the_model_device(name):
+    """A controller moved to the meta device (every tensor it holds) runs its whole command there: a tensor made on
+    the CPU inside a command (without ``device=``) meets the others and raises, as would a read of a value; the
+    counter-based generator's key, drawn on the CPU, reaches the device as a value."""
+    ctrl = _to_meta(make(name, substeps=1 if name == "system_noise_mppi" else 2, iterations=2))
+    assert ctrl.generator.device.type == "cpu" and ctrl.model.u_max.device.type == "meta"
+    x = torch.zeros(2, 4, dtype=F64, device="meta")
+    for _ in range(2):
+        u, info = ctrl.command(x)
+    assert u.device.type == info.ess.device.type == ctrl.last_samples.knots.device.type == "meta"
+    assert all(t.device.type == "meta" for t in state_of(ctrl))
+    model = CartPole(dtype=F64)
+    colored = CONTROLLERS["mppi"](model, swingup_cost(model), ColoredNoise(1, std=3.0, dtype=F64), num_samples=8,
+                                  horizon=4)
+    _to_meta(colored).command(x[0])
+
+
 def test_bench_refuses_cuda_without_a_gpu(monkeypatch):
     if HAS_CUDA:
         pytest.skip("a CUDA GPU is visible: --device cuda is accepted")
