@@ -550,7 +550,8 @@ def lookup_or_compile(owner: Callable[[], str | None], name: Any, inputs: list[T
     ``compile()`` stored in the cache. ``traced()`` (JSON) is what tracing left behind besides the graph,
     stored with it and handed to ``restore`` when the graph is loaded instead."""
     key = None
-    if cache_root() is not None and "compile_cache" in hooks_enabled():  # a release it was tested on
+    on_cpu = all(t.device.type == "cpu" for t in inputs)  # (a GPU's Triton kernels are not kept: not keyed either)
+    if cache_root() is not None and "compile_cache" in hooks_enabled() and on_cpu:  # a release it was tested on
         fp = owner()
         key = None if fp is None else graph_key(fp, name, inputs, numbers)
     graph = load(key)

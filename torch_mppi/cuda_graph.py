@@ -76,7 +76,8 @@ def _capture_graph(device: torch.device, fn: Callable[[], Any]) -> tuple[Any, An
     """``fn()`` captured as a CUDA graph on ``device``: the graph (``replay()``, ``reset()``) and what ``fn``
     returned, whose tensors are the graph's static outputs (each replay writes them)."""
     graph = torch.cuda.CUDAGraph()
-    with torch.cuda.device(device), torch.cuda.graph(graph):
+    # ("thread_local": what another thread of the process does on the GPU meanwhile does not void the capture)
+    with torch.cuda.device(device), torch.cuda.graph(graph, capture_error_mode="thread_local"):
         outputs = fn()
     return graph, outputs
 
