@@ -121,6 +121,22 @@ def test_graph_plumbing_gives_the_compiled_command(name, stand_in):
     assert plain.engine.graphed is None
 
 
+def test_graph_plumbing_with_normals_drawn_by_torch(stand_in):
+    """``rng="torch"``: the drawn normals are inputs of the graph (a new draw each command, nothing frozen)."""
+    model = CartPole(dtype=F64)
+
+    def make_torch_rng(cuda_graph):
+        return CONTROLLERS["mppi"](model, swingup_cost(model), GaussianNoise(1, std=3.0, dtype=F64, rng="torch"),
+                                   num_samples=16, horizon=4, seed=2, compile=True, cuda_graph=cuda_graph)
+
+    plain, graphed = make_torch_rng(False), make_torch_rng(True)
+    x = torch.tensor([0.0, 0.0, 0.1, 0.0], dtype=F64)
+    for _ in range(5):
+        torch.testing.assert_close(graphed.command(x)[0], plain.command(x)[0], rtol=0, atol=0)
+        torch.testing.assert_close(graphed.last_samples.knots, plain.last_samples.knots, rtol=0, atol=0)
+    assert len(stand_in) == 1 and stand_in[0].replays == 5
+
+
 def test_graph_is_captured_again_when_its_key_changes(stand_in):
     ctrl = make("mppi", compile=True, temperature="relative")
     single, batch = torch.tensor([0.0, 0.0, 0.1, 0.0], dtype=F64), torch.zeros(3, 4, dtype=F64)
@@ -406,3 +422,23 @@ def test_the_app_runs_a_short_closed_loop_on_cuda(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert metrics["status"] == "ok" and metrics["compiled"], metrics
+
+
+@pytest.mark.cuda
+@needs_cuda
+def test_normals_drawn_with_torch_are_inputs_of_the_graph():
+    """``rng="torch"``: the normals drawn eagerly (from the GPU's generator) are copied into the graph's inputs each
+    command, nothing of them frozen into the graph."""
+    model = Acrobot(dtype=F64, device="cuda")
+
+    def make_torch_rng(cuda_graph):
+        return CONTROLLERS["mppi"](model, swingup_cost(model), GaussianNoise(1, std=3.0, dtype=F64, rng="torch"),
+                                   num_samples=64, horizon=5, seed=2, compile=True, cuda_graph=cuda_graph)
+
+    plain, graphed = make_torch_rng(False), make_torch_rng(True)
+    assert graphed.generator.device.type == "cuda"
+    x = model.hanging() + 0.1
+    for _ in range(5):
+        torch.testing.assert_close(graphed.command(x)[0], plain.command(x)[0], rtol=1e-9, atol=1e-9)
+        torch.testing.assert_close(graphed.last_samples.knots, plain.last_samples.knots, rtol=1e-9, atol=1e-9)
+    assert graphed.engine.graphed.captures == 1 and not graphed.engine.graphed.failed
