@@ -156,8 +156,8 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
 
     hooks = hooks_enabled()
     cpu = torch.device(example_inputs[0].device).type == "cpu"
-    options = {k: v for k, v in INDUCTOR_OPTIONS.items()
-               if (k not in TESTED_ON or k in hooks) and (k != "cpp.vec_isa_ok" or cpu)}
+    options = {k: v for k, v in INDUCTOR_OPTIONS.items()  # (the C++ code generation's own: for CPU graphs only)
+               if (k not in TESTED_ON or k in hooks) and (cpu or not k.startswith("cpp."))}
     with _LOCK:
         # torch_mppi::sin_cos_v1 and log_v1 as arithmetic fused into their consumers (else torch.sin, ...)
         fused = "fastmath" in hooks and register_lowering()
@@ -165,7 +165,8 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
             graph = make_fx(fn)(*example_inputs)
         mode = FakeTensorMode(shape_env=ShapeEnv())
         fake = [mode.from_tensor(t, static_shapes=True) for t in example_inputs]
-        with torch._inductor.config.patch(options), _plain_vec_isa(), _dtype_rules_once():
+        isa = _plain_vec_isa() if cpu else contextlib.nullcontext()  # (a GPU's kernels: no CPU instruction sets)
+        with torch._inductor.config.patch(options), isa, _dtype_rules_once():
             compiled = torch._inductor.compile(graph, fake)
         return direct_call(compiled, example_inputs)
 
