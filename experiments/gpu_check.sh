@@ -88,14 +88,14 @@ fi
 BENCH=("$PY" experiments/bench.py --device "$DEVICE" "${TIMING[@]}")
 
 # 1. the numbers that matter most: the acrobot's command at the target sizes (also the first sign of life)
-step bench_targets $(($(left) - 300)) "${BENCH[@]}" --only gpu "${TARGETS[@]}" --out "$OUT/bench_targets.md"
+step bench_targets $(($(left) * 35 / 100)) "${BENCH[@]}" --only gpu "${TARGETS[@]}" --out "$OUT/bench_targets.md"
 # 2. the CUDA tests (skipped without a GPU, with the reason)
-step test_cuda $(($(left) - 120)) "$PY" -m pytest -p no:cacheprovider -v -rs --durations=15 tests/test_cuda.py \
+step test_cuda $(($(left) - 90)) "$PY" -m pytest -p no:cacheprovider -v -rs --durations=15 tests/test_cuda.py \
   --junitxml "$OUT/test_cuda.xml"
 # 3. the other sizes and the cart-pole, then batched episodes, as far as the budget goes
-step bench_more $(($(left) - 90)) "${BENCH[@]}" --only gpu "${MORE[@]}" --budget $(($(left) - 150)) \
+step bench_more $(($(left) - 60)) "${BENCH[@]}" --only gpu "${MORE[@]}" --budget $(($(left) - 100)) \
   --out "$OUT/bench_more.md"
-step bench_cartpole $(($(left) - 60)) "${BENCH[@]}" --only gpu "${CARTPOLE[@]}" --budget $(($(left) - 110)) \
+step bench_cartpole $(($(left) - 30)) "${BENCH[@]}" --only gpu "${CARTPOLE[@]}" --budget $(($(left) - 70)) \
   --out "$OUT/bench_cartpole.md"
 step bench_episodes $(($(left) - 5)) "${BENCH[@]}" --only gpu_episodes "${EPISODES[@]}" --out "$OUT/bench_episodes.md"
 
