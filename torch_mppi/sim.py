@@ -172,7 +172,7 @@ _compiled_steps: dict[tuple, CompiledFunction] = {}
 
 def _compiled_plant_step(plant: ControlAffineSystem, cost: Cost, substeps: int, h: float) -> CompiledFunction:
     """The plant step compiled once per kind of plant and cost (the plant's parameters are its inputs)."""
-    key = (type(plant), getattr(plant, "actuated", None), tuple(plant.params), id(cost), substeps, h)
+    key = (type(plant), getattr(plant, "actuated", None), tuple(plant.params), id(cost), substeps, h, plant.device)
     found = _compiled_steps.get(key)
     if found is None or found.cost is not cost:
         if len(_compiled_steps) >= 16:
