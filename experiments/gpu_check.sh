@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The GPU check in one go, on a machine with a CUDA GPU: the CUDA tests (tests/test_cuda.py) and the GPU
-# benchmark (experiments/bench.py --device cuda), every log and table written to one folder.
+# benchmark (experiments/bench.py --device cuda), every log and table written to one folder ($WORK) and, after each
+# step, copied to $OUT as three files: summary.md (at the end), gpu_check.log and gpu_check.tar.gz (all of $WORK).
 #
 #   bash experiments/gpu_check.sh                          # writes ./gpu_out, or the folder $OUT
 #   DEVICE=cpu bash experiments/gpu_check.sh               # the same steps on the CPU, tiny sizes: a check of
@@ -18,15 +19,23 @@ OUT=${OUT:-./gpu_out}
 DEVICE=${DEVICE:-cuda}
 PY=${PY:-python3}
 BUDGET=${BUDGET:-470}
-mkdir -p "$OUT"
+WORK=${WORK:-/tmp/gpu_check_work}  # every file as it is made; $OUT holds at most three (see pack)
+rm -rf "$WORK"
+mkdir -p "$OUT" "$WORK"
 export PYTHONUNBUFFERED=1 MPLBACKEND=Agg
 export TORCH_MPPI_CACHE_DIR=${TORCH_MPPI_CACHE_DIR:-/tmp/torch_mppi_gpu_check_cache}
 export TORCHINDUCTOR_CACHE_DIR=${TORCHINDUCTOR_CACHE_DIR:-/tmp/torchinductor_gpu_check}
 START=$SECONDS
 STATUS=0
-log() { echo "[gpu_check +$((SECONDS - START))s] $*" | tee -a "$OUT/gpu_check.log"; }
+log() { echo "[gpu_check +$((SECONDS - START))s] $*" | tee -a "$WORK/gpu_check.log"; }
+pack() {  # $OUT: the log, the summary once written, and every file of $WORK in one archive (a copy that comes back
+  # from a machine returning few files holds everything; renewed after each step, so a cut-short run keeps its part)
+  cp "$WORK/gpu_check.log" "$OUT/" 2>/dev/null
+  [ -f "$WORK/summary.md" ] && cp "$WORK/summary.md" "$OUT/"
+  tar -czf "$OUT/gpu_check.tar.gz" -C "$WORK" . 2>/dev/null
+}
 left() { echo $((BUDGET - (SECONDS - START))); }
-step() {  # step NAME SECONDS COMMAND...: the command under a time limit, its output in $OUT/NAME.log
+step() {  # step NAME SECONDS COMMAND...: the command under a time limit, its output in $WORK/NAME.log
   local name=$1 limit=$2
   shift 2
   if [ "$limit" -lt 15 ]; then
@@ -35,23 +44,24 @@ step() {  # step NAME SECONDS COMMAND...: the command under a time limit, its ou
     return
   fi
   log "$name: start (limit ${limit}s): $*"
-  timeout --kill-after=10 "$limit" "$@" > "$OUT/$name.log" 2>&1
+  timeout --kill-after=10 "$limit" "$@" > "$WORK/$name.log" 2>&1
   local rc=$?
-  tail -n 40 "$OUT/$name.log"
+  tail -n 40 "$WORK/$name.log"
   log "$name: exit $rc"
   [ "$rc" -eq 0 ] || STATUS=1
+  pack
 }
 
 if ls .whl/*.whl > /dev/null 2>&1; then
   log "installing $(ls .whl/*.whl | wc -l) wheels from .whl/ into /tmp/site"
   "$PY" -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl/*.whl \
-    > "$OUT/install.log" 2>&1 || { log "installing the wheels failed (see install.log)"; STATUS=1; }
+    > "$WORK/install.log" 2>&1 || { log "installing the wheels failed (see install.log)"; STATUS=1; }
   export PYTHONPATH=/tmp/site:$PWD
 else
   export PYTHONPATH=$PWD
 fi
 
-"$PY" - > "$OUT/environment.txt" 2>&1 << 'EOF'
+"$PY" - > "$WORK/environment.txt" 2>&1 << 'EOF'
 import os, platform, sys
 import torch
 print("python", sys.version.split()[0], platform.machine(), "cpus", os.cpu_count())
@@ -68,8 +78,8 @@ import torch_mppi
 from torch_mppi.inductor import hooks_enabled
 print("torch_mppi", torch_mppi.__version__, "private TorchInductor hooks on:", sorted(hooks_enabled()) or "none")
 EOF
-cat "$OUT/environment.txt"
-command -v nvidia-smi > /dev/null && nvidia-smi > "$OUT/nvidia-smi.txt" 2>&1
+cat "$WORK/environment.txt"
+command -v nvidia-smi > /dev/null && nvidia-smi > "$WORK/nvidia-smi.txt" 2>&1
 
 if [ "$DEVICE" = cuda ]; then
   export TORCH_MPPI_COMPILE_THREADS=${TORCH_MPPI_COMPILE_THREADS:-8}  # Triton kernels compiled in parallel
@@ -88,26 +98,27 @@ fi
 BENCH=("$PY" experiments/bench.py --device "$DEVICE" "${TIMING[@]}")
 
 # 1. the numbers that matter most: the acrobot's command at the target sizes (also the first sign of life)
-step bench_targets $(($(left) * 35 / 100)) "${BENCH[@]}" --only gpu "${TARGETS[@]}" --out "$OUT/bench_targets.md"
+step bench_targets $(($(left) * 35 / 100)) "${BENCH[@]}" --only gpu "${TARGETS[@]}" --out "$WORK/bench_targets.md"
 # 2. the CUDA tests (skipped without a GPU, with the reason)
 step test_cuda $(($(left) - 90)) "$PY" -m pytest -p no:cacheprovider -v -rs --durations=15 tests/test_cuda.py \
-  --junitxml "$OUT/test_cuda.xml"
+  --junitxml "$WORK/test_cuda.xml"
 # 3. the other sizes and the cart-pole, then batched episodes, as far as the budget goes
 step bench_more $(($(left) - 60)) "${BENCH[@]}" --only gpu "${MORE[@]}" --budget $(($(left) - 100)) \
-  --out "$OUT/bench_more.md"
+  --out "$WORK/bench_more.md"
 step bench_cartpole $(($(left) - 30)) "${BENCH[@]}" --only gpu "${CARTPOLE[@]}" --budget $(($(left) - 70)) \
-  --out "$OUT/bench_cartpole.md"
-step bench_episodes $(($(left) - 5)) "${BENCH[@]}" --only gpu_episodes "${EPISODES[@]}" --out "$OUT/bench_episodes.md"
+  --out "$WORK/bench_cartpole.md"
+step bench_episodes $(($(left) - 5)) "${BENCH[@]}" --only gpu_episodes "${EPISODES[@]}" --out "$WORK/bench_episodes.md"
 
 {
   echo "# GPU check ($DEVICE), $((SECONDS - START)) s"
   echo
-  cat "$OUT/environment.txt"
+  cat "$WORK/environment.txt"
   for part in bench_targets bench_more bench_cartpole bench_episodes; do
-    [ -f "$OUT/$part.md" ] && { echo; cat "$OUT/$part.md"; }
+    [ -f "$WORK/$part.md" ] && { echo; cat "$WORK/$part.md"; }
   done
   echo
-  grep -E "passed|failed|error" "$OUT/test_cuda.log" | tail -n 3
-} > "$OUT/summary.md"
-log "done in $((SECONDS - START)) s, status $STATUS; everything is in $OUT (summary.md first)"
+  grep -E "passed|failed|error" "$WORK/test_cuda.log" | tail -n 3
+} > "$WORK/summary.md"
+log "done in $((SECONDS - START)) s, status $STATUS; in $OUT: summary.md, gpu_check.log and every file in gpu_check.tar.gz"
+pack
 exit $STATUS
