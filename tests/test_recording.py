@@ -145,6 +145,10 @@ def test_cartpole_links_are_posed_by_forward_kinematics(tmp_path):
     # the plan, rolled out through the model, starts at the tip of x_k
     plan = rows["/world/plan"]["LineStrips3D:strips"]
     np.testing.assert_allclose(np.asarray([r[0][0] for r in plan]), tip, atol=1e-5)
+    # and so does every drawn sampled rollout (their tips from the cart-pole's closed-form tip)
+    firsts = np.asarray([strip[0] for r in rows["/world/rollouts"]["LineStrips3D:strips"] for strip in r])
+    np.testing.assert_allclose(firsts, np.repeat(tip, len(rows["/world/rollouts"]["LineStrips3D:strips"][0]), 0),
+                               atol=1e-5)
     assert_one_row_per_step(rows, ["/world/plan", "/world/robot/pole", "/series/state"], 12, 0.01)
 
 

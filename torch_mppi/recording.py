@@ -279,7 +279,8 @@ class Recorder:
             "step": step,
             "time": step * dt,
             "x": x_k.detach().cpu(),
-            # (S, P - 1, nx): every sampled rollout starts at x_k, so its first point is x_k's and is not kept
+            # every sampled rollout starts at the state the controller saw: that once, then (S, P - 1, nx)
+            "start": states[0, 0].detach().cpu(),
             "paths": states[chosen.to(states.device)[:, None], times[1:]].detach().cpu(),
             "weights": w_cpu[chosen],
             "plan": plan[times.to(plan.device)].detach().cpu(),
@@ -333,7 +334,8 @@ class Recorder:
         stack = lambda key: torch.stack([b[key] for b in buf])  # noqa: E731
         x, paths, plans, x_next, u = stack("x"), stack("paths"), stack("plan"), stack("x_next"), stack("u")
         s, p = paths.shape[1], paths.shape[2] + 1
-        batch = torch.cat((x, paths.reshape(-1, nx).to(x.dtype), plans.reshape(-1, nx).to(x.dtype)))
+        starts = stack("start").to(x.dtype)
+        batch = torch.cat((x, starts, paths.reshape(-1, nx).to(x.dtype), plans.reshape(-1, nx).to(x.dtype)))
         links = [*self.drawn_links, self.kinematics.end_link]
         on = self.system.device  # the kinematics and the cost live on the system's device
         with torch.no_grad():
@@ -346,8 +348,8 @@ class Recorder:
                 tips = torch.cat((T[:, -1, :3, 3], self._tip(batch[n:].to(on)).to(T.dtype)))
             poses = T[:n, :-1].cpu().numpy().astype(np.float32)  # the drawn links at x_k
             tips = tips.cpu().numpy().astype(np.float32)  # the tip of every drawn state
-        starts = np.repeat(tips[:n, None], s, axis=0)  # each step's rollouts start at its x_k
-        rollout_tips = np.concatenate((starts, tips[n : n + n * s * (p - 1)].reshape(n * s, p - 1, 3)), axis=1)
+        first = np.repeat(tips[n : 2 * n, None], s, axis=0)  # each step's rollouts start where the controller was
+        rollout_tips = np.concatenate((first, tips[2 * n : 2 * n + n * s * (p - 1)].reshape(n * s, p - 1, 3)), axis=1)
         history = np.concatenate((self._trail, tips[:n]))  # the trail so far, then this batch's tips
         ends = np.arange(len(self._trail) + 1, len(history) + 1)
         trails = [history[max(0, end - self.trail_steps) : end] for end in ends]
@@ -357,7 +359,7 @@ class Recorder:
         columns = {
             "world/tip_trail": rr.LineStrips3D.columns(strips=trails),
             "world/rollouts": rr.LineStrips3D.columns(strips=rollout_tips, colors=colors).partition([s] * n),
-            "world/plan": rr.LineStrips3D.columns(strips=tips[n + n * s * (p - 1) :].reshape(n, p, 3)),
+            "world/plan": rr.LineStrips3D.columns(strips=tips[2 * n + n * s * (p - 1) :].reshape(n, p, 3)),
         }
         for i, link in enumerate(self.drawn_links):
             M = poses[:, i]
