@@ -110,25 +110,22 @@ def planar_tip(system, kinematics: Kinematics, atol: float = 1e-4):
     tip = getattr(system, "tip", None)
     if not callable(tip):
         return None
-    g = torch.Generator().manual_seed(0)
-    x = (2.0 * torch.rand(16, system.nx, generator=g, dtype=kinematics.dtype) - 1.0).to(kinematics.device)
-    try:
-        with torch.no_grad():
-            plane = tip(x.to(system.dtype))
-            world = kinematics.positions(kinematics.joints(x), [kinematics.end_link])[..., 0, :]
-    except NotImplementedError:
-        return None
-    if plane.shape != (16, 2):
-        return None
-    expected = torch.stack((plane[..., 0], torch.zeros_like(plane[..., 0]), plane[..., 1]), dim=-1)
-    if not torch.allclose(expected.to(world.dtype), world, atol=atol, rtol=0.0):
-        return None
 
     def world_tip(states: Tensor) -> Tensor:
         p = tip(states)
         return torch.stack((p[..., 0], torch.zeros_like(p[..., 0]), p[..., 1]), dim=-1)
 
-    return world_tip
+    g = torch.Generator().manual_seed(0)
+    x = (2.0 * torch.rand(16, system.nx, generator=g, dtype=kinematics.dtype) - 1.0).to(kinematics.device)
+    try:
+        with torch.no_grad():
+            if tip(x.to(system.dtype)).shape != (16, 2):
+                return None
+            expected = world_tip(x.to(system.dtype))
+            world = kinematics.positions(kinematics.joints(x), [kinematics.end_link])[..., 0, :]
+    except NotImplementedError:
+        return None
+    return world_tip if torch.allclose(expected.to(world.dtype), world, atol=atol, rtol=0.0) else None
 
 
 def _first(t: Tensor, trailing: int) -> Tensor:

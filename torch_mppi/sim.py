@@ -152,8 +152,8 @@ def _plant_step(plant: ControlAffineSystem, cost: Cost, substeps: int, h: float)
     """``(x, u, u_plant, w, *params) -> (x_next, q(x_next, u))``: RK4 substeps of the plant, process noise ``w``
     on the velocities (an empty ``w`` for none); ``params`` (optional) replace the plant's parameters."""
     names = list(plant.params)
-    vel = torch.tensor(list(plant.velocity_index), dtype=torch.int64, device=plant.device)  # (made once: on a GPU
-    # a tensor from a list is a copy that waits for the device)
+    # made once: on a GPU a tensor from a list is a copy that waits for the device
+    vel = torch.tensor(list(plant.velocity_index), dtype=torch.int64, device=plant.device)
 
     def step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor, *params: Tensor) -> tuple[Tensor, Tensor]:
         model = plant.replace(**dict(zip(names, params))) if params else plant
