@@ -61,6 +61,16 @@ def eye_position(path):
     return None
 
 
+def trail_ranges(path):
+    """The tip trail's visible time ranges in the blueprint: timeline -> (start, end) relative to the cursor."""
+    reader = RrdReader(path)
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        if str(chunk.entity_path).endswith("/overrides/world/tip_trail/visualizers"):
+            ranges = chunk.to_record_batch().column("VisibleTimeRanges:ranges").to_pylist()[0]
+            return {r["timeline"]: (r["range"]["start"], r["range"]["end"]) for r in ranges}
+    return None
+
+
 def series_names(path, entity):
     """The names of the series of a time-series entity (its static ``SeriesLines``)."""
     for chunk in RrdReader(path).stream().to_chunks():
@@ -108,7 +118,14 @@ def test_acrobot_recording_has_every_entity_one_row_per_step_and_the_blueprint(t
     strips = rows["/world/rollouts"]["LineStrips3D:strips"]
     assert {len(r) for r in strips} == {12} and {len(s) for r in strips for s in r} == {6}
     assert len(rows["/world/rollouts"]["LineStrips3D:colors"][0]) == 12
-    assert len(rows["/world/tip_trail"]["LineStrips3D:strips"][-1][0]) == steps
+    # the trail: one segment per step, from the tip at x_{k-1} to the tip at x_k (the first one a point)
+    segments = np.asarray([r[0] for r in rows["/world/tip_trail"]["LineStrips3D:strips"]])  # (steps, 2, 3)
+    tip = model.tip(episode.states[:steps]).numpy()
+    np.testing.assert_allclose(segments[:, 1], np.stack((tip[:, 0], 0 * tip[:, 0], tip[:, 1]), -1), atol=1e-5)
+    np.testing.assert_allclose(segments[1:, 0], segments[:-1, 1])
+    np.testing.assert_allclose(segments[0, 0], segments[0, 1])
+    # which the blueprint shows over the last trail_steps steps (300 by default)
+    assert trail_ranges(path) == {"step": (-299, 0), "time": (-2995000000, 0)}
     # the state series are the episode's states x_k, the control its commands
     # (one entity each: a series per component, named after the system's state and control names)
     np.testing.assert_allclose(rows["/series/state"]["Scalars:scalars"], episode.states[:steps].numpy(), atol=1e-6)

@@ -195,7 +195,7 @@ def build_recording(cfg: DictConfig) -> dict[str, Any] | None:
             raise ValueError(
                 f"best={node.best} and random={node.random} draw no rollout: best + random >= 1 is required"
             )
-    return {k: node[k] for k in ("best", "random", "max_points", "trail_steps", "plan", "send_every")}
+    return {k: node[k] for k in ("best", "random", "max_points", "trail_steps", "plan", "send_every", "footer")}
 
 
 def _number_rows(key: str, node: Any) -> list[list[float]]:

@@ -242,7 +242,7 @@ class CompiledEngine:
                                                     check=False)
                 if kept is not None:
                     kept.append(states[0])
-            return (rollout_state,) if kept is None else (rollout_state, torch.cat(kept, dim=-2))
+            return (rollout_state,) if kept is None else (rollout_state, *kept)  # joined once, with the start
 
         def finish(*inputs):
             return self._call("finish", c.finish_stage, list(inputs))

@@ -12,7 +12,9 @@ Entities (world: the plane point ``(x, y)`` of the systems' conventions, x right
 
 - ``world/robot/<link>``: the links' poses from forward kinematics of the system's URDF, with the URDF's
   box / cylinder / sphere visuals logged once under ``world/robot/<link>/visual_<i>``;
-- ``world/tip_trail``: the tip's path over the last ``trail_steps`` steps;
+- ``world/tip_trail``: the tip's path, one segment per step (from the tip at x_{k-1} to the tip at x_k); the
+  blueprint shows this entity over a visible time range of the last ``trail_steps`` steps, so the viewer draws
+  the trail from the segments (a step adds 2 points to the file, not the whole trail);
 - ``world/rollouts``: tip paths of the sampled rollouts, the ``best`` highest-weight ones and ``random``
   others, coloured by weight relative to the step's highest (viridis: dark blue low, yellow high),
   subsampled in time to at most ``max_points`` points each;
@@ -26,8 +28,8 @@ Entities (world: the plane point ``(x, y)`` of the systems' conventions, x right
 
 A default blueprint is stored in the file: the 3D view beside the time series, its camera looking at the
 plane of motion from the front (from -y) at a distance that frames the whole workspace, so that the upright
-is in view from the first step. With a leading batch of episodes, episode 0 is recorded (the first index of
-every batch dimension).
+is in view from the first step, and the tip trail's visible time range. With a leading batch of episodes,
+episode 0 is recorded (the first index of every batch dimension).
 """
 
 from __future__ import annotations
@@ -74,9 +76,22 @@ def reach(kinematics: Kinematics) -> float:
     return max(0.5, float(positions.norm(dim=-1).max()))
 
 
-def default_blueprint(radius: float = 2.0) -> rrb.Blueprint:
+def trail_range(trail_steps: int, dt: float | None) -> rrb.VisibleTimeRanges:
+    """The last ``trail_steps`` steps before the time cursor, on the ``step`` timeline and (with the control
+    period ``dt``) on the ``time`` timeline."""
+    ranges = [rrb.VisibleTimeRange("step", start=rrb.TimeRangeBoundary.cursor_relative(seq=-(trail_steps - 1)),
+                                   end=rrb.TimeRangeBoundary.cursor_relative())]
+    if dt is not None:
+        ranges.append(rrb.VisibleTimeRange(
+            "time", start=rrb.TimeRangeBoundary.cursor_relative(seconds=-(trail_steps - 0.5) * dt),
+            end=rrb.TimeRangeBoundary.cursor_relative()))
+    return rrb.VisibleTimeRanges(ranges)
+
+
+def default_blueprint(radius: float = 2.0, trail_steps: int = 300, dt: float | None = None) -> rrb.Blueprint:
     """The 3D view of the system beside the time series (state, control, cost, sampler, timing); the camera
-    looks at the plane of motion from the front and frames a workspace of ``radius`` metres around the base."""
+    looks at the plane of motion from the front and frames a workspace of ``radius`` metres around the base;
+    the tip trail's segments are shown over the last ``trail_steps`` steps (:func:`trail_range`)."""
     sampler = rrb.Tabs(
         rrb.TimeSeriesView(origin="series/sampler/ess", name="effective sample size"),
         rrb.TimeSeriesView(origin="series/sampler/free_energy", name="free energy"),
@@ -95,7 +110,8 @@ def default_blueprint(radius: float = 2.0) -> rrb.Blueprint:
         look_target=[0.0, 0.0, 0.0],
         eye_up=[0.0, 0.0, 1.0],
     )
-    view3d = rrb.Spatial3DView(origin="world", name="system and sampled tip paths", eye_controls=eye)
+    view3d = rrb.Spatial3DView(origin="world", name="system and sampled tip paths", eye_controls=eye,
+                               overrides={"world/tip_trail": trail_range(trail_steps, dt)})
     return rrb.Blueprint(rrb.Horizontal(view3d, series, column_shares=[3, 2]), collapse_panels=True)
 
 
@@ -157,6 +173,8 @@ class Recorder:
             :meth:`flush` and :meth:`close` send the rest. Each send adds a chunk per entity to the file, and
             Rerun's file sink keeps an index entry of 1 to 2 kB per chunk in memory until it writes the footer
             on :meth:`close` (docs/reliability.md): fewer, larger sends keep the index smaller.
+        footer: write that index as the file's footer at :meth:`close` (Rerun's random access into the file uses
+            it); False keeps no index in memory, for very long runs (the file is read in full all the same).
         recording_id: the Rerun recording id (default: a fresh uuid).
         seed: of the random subset of rollouts.
 
@@ -177,6 +195,7 @@ class Recorder:
         target: Sequence[float] | None = None,
         plan: str = "mean",
         send_every: int = 100,
+        footer: bool = True,
         recording_id: str | None = None,
         seed: int = 0,
     ) -> None:
@@ -200,7 +219,7 @@ class Recorder:
         self.drawn_links = list(dict.fromkeys(v.link for v in visuals))
         self.generator = torch.Generator().manual_seed(seed)
         self.trail_steps = trail_steps
-        self._trail = np.zeros((0, 3), dtype=np.float32)  # the last trail_steps tip positions
+        self._last_tip: np.ndarray | None = None  # the tip at the last recorded x_k: the next segment's start
         self.steps, self.closed = 0, False
         self._x: Tensor | None = None
         self._buffer: list[dict] = []
@@ -213,7 +232,10 @@ class Recorder:
         self.state_names = state_names or tuple(f"x{i}" for i in range(system.nx))
         self.control_names = control_names or tuple(f"u{i}" for i in range(system.nu))
         self.radius = reach(self.kinematics)
-        self.stream.save(self.path, default_blueprint=default_blueprint(self.radius))
+        # the blueprint's trail range needs the control period: now if given, else at the first step
+        self._blueprint_sent = dt is not None
+        blueprint = default_blueprint(self.radius, trail_steps, dt) if dt is not None else None
+        self.stream.save(self.path, default_blueprint=blueprint, write_footer=footer)
         self._log_static(visuals, target)
 
     # -- static content ---------------------------------------------------------------------------
@@ -272,6 +294,9 @@ class Recorder:
         else:
             plan = torch.einsum("k,ktx->tx", w.to(states.dtype), states)  # sum_k w_k x_k(t)
         dt = controller.control_dt if self.dt is None else self.dt
+        if not self._blueprint_sent:
+            self.stream.send_blueprint(default_blueprint(self.radius, self.trail_steps, dt), make_active=False)
+            self._blueprint_sent = True
         self._buffer.append({
             "step": step,
             "time": step * dt,
@@ -347,14 +372,13 @@ class Recorder:
             tips = tips.cpu().numpy().astype(np.float32)  # the tip of every drawn state
         first = np.repeat(tips[n : 2 * n, None], s, axis=0)  # each step's rollouts start where the controller was
         rollout_tips = np.concatenate((first, tips[2 * n : 2 * n + n * s * (p - 1)].reshape(n * s, p - 1, 3)), axis=1)
-        history = np.concatenate((self._trail, tips[:n]))  # the trail so far, then this batch's tips
-        ends = np.arange(len(self._trail) + 1, len(history) + 1)
-        trails = [history[max(0, end - self.trail_steps) : end] for end in ends]
-        self._trail = history[-self.trail_steps :]
+        previous = tips[:1] if self._last_tip is None else self._last_tip  # a segment per step: x_{k-1} to x_k
+        segments = np.stack((np.concatenate((previous, tips[: n - 1])), tips[:n]), axis=1)  # (n, 2, 3)
+        self._last_tip = tips[n - 1 : n]
         w = stack("weights").double()
         colors = weight_colors((w / w.amax(-1, keepdim=True).clamp(min=1e-300)).reshape(-1).numpy())
         columns = {
-            "world/tip_trail": rr.LineStrips3D.columns(strips=trails),
+            "world/tip_trail": rr.LineStrips3D.columns(strips=segments),
             "world/rollouts": rr.LineStrips3D.columns(strips=rollout_tips, colors=colors).partition([s] * n),
             "world/plan": rr.LineStrips3D.columns(strips=tips[2 * n + n * s * (p - 1) :].reshape(n, p, 3)),
         }

@@ -14,6 +14,7 @@ it after ``hydra.compose``.
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import signal
@@ -307,8 +308,22 @@ def main(cfg: DictConfig) -> float | None:
     return metrics.get("cost")
 
 
-if __name__ == "__main__":
-    # call the module's main under its importable name, so that launchers pickle it by reference
-    from torch_mppi.run import main as _main
+def cli() -> None:
+    """The command line (``python -m torch_mppi.run``, the ``torch-mppi`` script): :func:`main`, then a quick exit.
 
-    _main()
+    When the run is over every file is written and closed; what is left is the interpreter's teardown, whose
+    final garbage collection walks every object of torch, Hydra and Rerun (about 0.3 s of a 3.4 s warm default
+    command on a 2-core x86 CPU, ``experiments/startup.py``). ``gc.freeze()`` moves those objects out of the
+    collector's reach first, so that teardown skips them; exit handlers still run. Frozen once before the run
+    too, the modules imported so far are not walked again by the run's own collections.
+    """
+    gc.freeze()
+    main()
+    gc.freeze()
+
+
+if __name__ == "__main__":
+    # call the module's cli under its importable name, so that launchers pickle main by reference
+    from torch_mppi.run import cli as _cli
+
+    _cli()

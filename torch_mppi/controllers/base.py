@@ -47,7 +47,7 @@ from torch_mppi.controllers.state import (
 from torch_mppi.costs import Cost, as_cost
 from torch_mppi.integrators import get_integrator, get_step
 from torch_mppi.noise import GaussianNoise
-from torch_mppi.rollout import accumulate, finite_or_inf, rollout_of, stack_states
+from torch_mppi.rollout import accumulate, finite_or_inf, rollout_of
 from torch_mppi.systems.base import ControlAffineSystem
 
 CONTROLLERS: dict[str, type[SamplingController]] = {}  # controller=NAME of the app -> class (filled on import)
@@ -97,7 +97,8 @@ class SamplingController:
         u_min, u_max: control bounds (default: the model's); sampled controls are clamped to them.
         u_init: value given to knots that enter the horizon at its end.
         keep_nominal, keep_zero: make sample 0 the current plan and sample 1 the zero control.
-        keep_states: keep the sampled state trajectories (for recording) in :attr:`last_samples`.
+        keep_states: keep the sampled state trajectories (for recording) in :attr:`last_samples`
+            (``states (..., K, T + 1, nx)``, a view of a time-first tensor: not contiguous).
         iterations: optimisation rounds per command (sample, roll out, update), each with new samples.
         noise_decay: the perturbations of round ``i`` are scaled by ``noise_decay ** i`` (an annealed schedule
             as in DIAL-MPC, Xue et al. 2024; 1: no annealing).
@@ -359,13 +360,17 @@ class SamplingController:
 
     def rollout_stage(self, rollout: Tensor, controls: Tensor) -> tuple[Tensor, ...]:
         """The rollout ``(nx + 1, ..., K)`` through ``controls (T', nu, ..., K)``, adding the running cost; with
-        ``keep_states`` also the states reached, ``(..., K, T', nx)``."""
+        ``keep_states`` also the states reached, time first: ``(T', nx, ..., K)`` (written as computed, with K
+        innermost; :meth:`run_stages` shows them as ``(..., K, T + 1, nx)``)."""
         nx = self.model.nx
         states: list[Components] | None = [] if self.keep_states else None
         end, total = rollout_of(self.model, self.step_of, Components(rollout[:nx].unbind(0)), controls, self.cost,
                                 self.step_dt, rollout[nx], states)
         out = torch.stack([*end, total])
-        return (out,) if states is None else (out, stack_states(states))
+        if states is None:
+            return (out,)
+        shape = out.shape[1:]
+        return out, torch.stack([torch.stack([p.expand(shape) for p in s]) for s in states])
 
     def finish_stage(self, rollout: Tensor, knots_t: Tensor, clamped: Tensor, *fields_: Tensor) -> tuple[Tensor, ...]:
         """Terminal cost, update, bounds, and the shift: ``(cost, weights, u, updated plan, *updated state,
@@ -412,8 +417,9 @@ class SamplingController:
             result = rollout(start, extra[0] if extra else knots_t)
             out = finish(result[0], knots_t, clamped, *fields_)
             states = None
-            if len(result) > 1:  # the kept states, the start first: (..., K, T + 1, nx)
-                states = torch.cat((start[: self.model.nx].movedim(0, -1).unsqueeze(-2), result[1]), dim=-2)
+            if len(result) > 1:  # the kept states (pieces along time, (T', nx, ..., K)), the start first; shown
+                # as (..., K, T + 1, nx): a view of the time-first tensor, whose writes were contiguous
+                states = torch.cat((start[: self.model.nx].unsqueeze(0), *result[1:])).movedim((0, 1), (-2, -1))
             return out, k_outside(knots_t), clamped, states
 
         return self.run_rounds(x, state, draws, round_)
