@@ -26,7 +26,7 @@ recording:       # the Rerun recording, recording.rrd in the run's folder (pytho
   trail_steps: 300   # steps of the tip's trail
   plan: mean     # mean (weighted mean of the sampled trajectories, free) | rollout (the updated plan through the model)
   send_every: 100 # steps buffered before they are written to the file (fewer writes: a smaller index in memory)
-  footer: true   # write the file's footer, an index of every chunk held in memory until the end (false: for very long runs)
+  footer: auto   # the file's footer, an index of every chunk held in memory until the end: auto (episodes of up to 20,000 steps) | true | false
 
 hydra:
   help:

@@ -76,6 +76,17 @@ def test_the_control_period_and_the_bounds_follow_their_sources():
     assert built.controller.u_max.tolist() == [7.0]
 
 
+@pytest.mark.parametrize(("overrides", "footer"), [
+    ([], True),  # 10 s at 0.01 s: 1000 steps
+    (["sim.duration=200"], True),  # 20,000 steps
+    (["sim.duration=300"], False),  # 30,000: the footer's index would keep growing, so none
+    (["sim.duration=300", "recording.footer=true"], True),
+    (["recording.footer=false"], False),
+])
+def test_the_recording_footer_is_left_out_of_long_episodes(overrides, footer):
+    assert build(compose_cfg("system=cartpole", *overrides)).recording["footer"] is footer
+
+
 def test_build_device_dtype_and_plant():
     built = build(compose_cfg("dtype=float64", "sim.mismatch.relative=0.2"))
     assert built.model.dtype == torch.float64 and built.x0.dtype == torch.float64

@@ -196,6 +196,22 @@ def test_a_file_being_written_is_readable_after_each_send(tmp_path):
     rec.close()
 
 
+def test_without_its_footer_a_recording_reads_the_same_and_has_no_chunk_index(tmp_path):
+    model = Acrobot(u_max=20.0)
+    paths = {footer: tmp_path / f"footer_{footer}.rrd" for footer in (True, False)}
+    for footer, path in paths.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with Recorder(model, path, best=4, random=2, send_every=5, footer=footer, recording_id="same") as rec:
+                simulate(controller(model, swingup_cost(model), 3.0), model, model.hanging(), 0.1, observers=[rec])
+    with_footer, without = (read(paths[f])[0] for f in (True, False))
+    assert set(with_footer) == set(without)
+    for entity, columns in with_footer.items():
+        assert without[entity]["step"] == columns["step"] == list(range(10)), entity
+    # the footer is the index of every chunk: the file without it is smaller
+    assert paths[False].stat().st_size < paths[True].stat().st_size
+
+
 def test_batched_episodes_record_episode_zero(tmp_path):
     model = Acrobot(u_max=20.0)
     path = tmp_path / "recording.rrd"

@@ -103,6 +103,7 @@ APP = [
     ("threads=0", "threads"),
     ("recording.send_every=0", "recording.send_every"),
     ("recording.plan=best", "recording.plan"),
+    ("recording.footer=maybe", "recording.footer"),
     # unknown keys added with +, which bypasses Hydra's check
     ("+controller.foo=1", "controller.foo"),
     ("+sim.mismatch.scale=2", "sim.mismatch.scale"),

@@ -179,12 +179,20 @@ def build_reach_cost(node: DictConfig, model: ControlAffineSystem, system: str) 
     return reach_cost(model, target, node.terminal, node.control, node.limits)
 
 
+FOOTER_MAX_STEPS = 20_000  # recording.footer=auto: a footer for episodes of at most this many control steps
+
+
 def build_recording(cfg: DictConfig) -> dict[str, Any] | None:
-    """The arguments of the run's :class:`torch_mppi.recording.Recorder`, checked; None when it is off."""
+    """The arguments of the run's :class:`torch_mppi.recording.Recorder`, checked; None when it is off.
+
+    ``recording.footer=auto`` writes the file's footer (Rerun's index of every chunk, held in memory until the
+    run ends: about 300 bytes a control step with the default settings) for episodes of at most
+    ``FOOTER_MAX_STEPS`` steps, and leaves it out of longer ones, whose memory then stays flat."""
     node = cfg.recording
     if not node.enabled:
         return None
     with keyed("recording", node.keys()):
+        footer = _checks.one_of("footer", str(node.footer).lower(), ("auto", "true", "false"))
         _checks.at_least("best", node.best, 0)
         _checks.at_least("random", node.random, 0)
         _checks.at_least("max_points", node.max_points, 2)
@@ -195,7 +203,10 @@ def build_recording(cfg: DictConfig) -> dict[str, Any] | None:
             raise ValueError(
                 f"best={node.best} and random={node.random} draw no rollout: best + random >= 1 is required"
             )
-    return {k: node[k] for k in ("best", "random", "max_points", "trail_steps", "plan", "send_every", "footer")}
+    if footer == "auto":
+        footer = "true" if cfg.sim.duration / cfg.sim.dt <= FOOTER_MAX_STEPS + 0.5 else "false"
+    return {**{k: node[k] for k in ("best", "random", "max_points", "trail_steps", "plan", "send_every")},
+            "footer": footer == "true"}
 
 
 def _number_rows(key: str, node: Any) -> list[list[float]]:

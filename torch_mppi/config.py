@@ -120,7 +120,8 @@ class RecordingConfig:
     trail_steps: int = 300  # steps of the tip's trail
     plan: str = "mean"  # mean | rollout: how the updated plan's path is drawn
     send_every: int = 100  # steps buffered before they are written (each write adds to the file's in-memory index)
-    footer: bool = True  # the file's footer (an index of every chunk, kept in memory until the run ends)
+    footer: str = "auto"  # auto | true | false: the file's footer (an index of every chunk, held in memory until
+    # the end); auto: for episodes of at most FOOTER_MAX_STEPS steps (torch_mppi.build), not for longer ones
 
 
 @dataclass
