@@ -1,9 +1,10 @@
 """A soak: one long cart-pole episode through the app's own run (K = 256, compiled), with the recording off,
-on, and on without the file's footer (``recording.footer=false``), each in a fresh process; resident memory and
-the recording's size every 10,000 control steps.
+on (its defaults: ``recording.footer=auto`` leaves the file's footer out of an episode this long) and on with the
+footer (``recording.footer=true``: Rerun's index of every chunk, held in memory until the end), each in a fresh
+process; resident memory and the recording's size every 10,000 control steps.
 
     python experiments/soak.py [--steps 100000] [--every 10000] [--samples 256] [--threads 1]
-                               [--checkpoint-every 1.0] [--modes off,on,on-nofooter] [--set KEY=VALUE ...]
+                               [--checkpoint-every 1.0] [--modes off,on,on-footer] [--set KEY=VALUE ...]
                                [--out outputs/soak]
 
 Prints a Markdown table (also written to ``OUT/soak.md``) and two checks: the growth of resident memory after
@@ -87,7 +88,7 @@ def child(args: argparse.Namespace) -> None:
 MODES = {  # mode -> (the label in the table, the overrides of the run)
     "off": ("recording off", ["recording.enabled=false"]),
     "on": ("recording on", ["recording.enabled=true"]),
-    "on-nofooter": ("recording on, recording.footer=false", ["recording.enabled=true", "recording.footer=false"]),
+    "on-footer": ("recording on, recording.footer=true", ["recording.enabled=true", "recording.footer=true"]),
 }
 
 
@@ -142,8 +143,9 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1: steady on a shared machine)")
     parser.add_argument("--checkpoint-every", type=float, default=1.0, help="sim.checkpoint_every (s)")
     parser.add_argument("--out", default="outputs/soak")
-    parser.add_argument("--modes", default="off,on,on-nofooter",
-                        help=f"comma-separated, of {', '.join(MODES)}: the recording off, on, on without its footer")
+    parser.add_argument("--modes", default="off,on,on-footer",
+                        help=f"comma-separated, of {', '.join(MODES)}: the recording off, on (its defaults: no footer "
+                        "for so long an episode), on with the footer")
     parser.add_argument("--set", action="append", default=[], help="another override of the run (repeatable)")
     parser.add_argument("--cold", action="store_true",
                         help="no warm-up: the first mode compiles its graphs (and imports TorchInductor) in its run")
