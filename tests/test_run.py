@@ -127,6 +127,26 @@ def test_cli_single_run(tmp_path):
     assert f"run folder {out}" in log and metrics["summary"] in log and "100%" not in log
 
 
+@pytest.mark.cli
+def test_console_script_is_the_command_line(tmp_path):
+    import importlib
+    import tomllib
+
+    target = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]["torch-mppi"]
+    module, name = target.split(":")
+    from torch_mppi.run import cli as command_line
+
+    assert getattr(importlib.import_module(module), name) is command_line
+    script = Path(sys.executable).with_name("torch-mppi")  # installed beside the interpreter of this environment
+    if not script.is_file():
+        pytest.skip("the torch-mppi script is not installed in this environment")
+    out = tmp_path / "run"
+    proc = subprocess.run([str(script), "system=acrobot", *TINY[:2], "progress=false", f"hydra.run.dir={out}"],
+                          cwd=tmp_path, env=env(), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.endswith(" -> run\n") and (out / "metrics.json").is_file()
+
+
 @pytest.mark.slow
 @pytest.mark.cli
 def test_multirun_joblib_and_report(tmp_path):
