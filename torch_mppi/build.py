@@ -186,7 +186,7 @@ def build_recording(cfg: DictConfig) -> dict[str, Any] | None:
     """The arguments of the run's :class:`torch_mppi.recording.Recorder`, checked; None when it is off.
 
     ``recording.footer=auto`` writes the file's footer (Rerun's index of every chunk, held in memory until the
-    run ends: about 300 bytes a control step with the default settings) for episodes of at most
+    run ends: about 250 bytes a control step with the default settings) for episodes of at most
     ``FOOTER_MAX_STEPS`` steps, and leaves it out of longer ones, whose memory then stays flat."""
     node = cfg.recording
     if not node.enabled:

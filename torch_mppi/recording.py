@@ -292,7 +292,8 @@ class Recorder:
         if self.plan == "rollout":
             plan = self._plan_rollout(controller, samples)
         else:
-            plan = torch.einsum("k,ktx->tx", w.to(states.dtype), states)  # sum_k w_k x_k(t)
+            # sum_k w_k x_k(t), as a product over K, which is innermost in the kept states (time first)
+            plan = states.movedim((-2, -1), (0, 1)) @ w.to(states.dtype)
         dt = controller.control_dt if self.dt is None else self.dt
         if not self._blueprint_sent:
             self.stream.send_blueprint(default_blueprint(self.radius, self.trail_steps, dt), make_active=False)

@@ -312,10 +312,10 @@ def cli() -> None:
     """The command line (``python -m torch_mppi.run``, the ``torch-mppi`` script): :func:`main`, then a quick exit.
 
     When the run is over every file is written and closed; what is left is the interpreter's teardown, whose
-    final garbage collection walks every object of torch, Hydra and Rerun (about 0.3 s of a 3.4 s warm default
-    command on a 2-core x86 CPU, ``experiments/startup.py``). ``gc.freeze()`` moves those objects out of the
-    collector's reach first, so that teardown skips them; exit handlers still run. Frozen once before the run
-    too, the modules imported so far are not walked again by the run's own collections.
+    final garbage collection walks every object of torch, Hydra and Rerun (most of the teardown's time).
+    ``gc.freeze()`` moves those objects out of the collector's reach first, so that teardown skips them; exit
+    handlers still run. Frozen once before the run too, the modules imported so far are not walked again by the
+    run's own collections.
     """
     gc.freeze()
     main()
