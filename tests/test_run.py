@@ -3,6 +3,7 @@ launchers (tiny episodes: the point is the plumbing, not the swing-up)."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import re
 import subprocess
@@ -16,6 +17,7 @@ from hydra_util import REPO, compose_cfg, env
 from torch_mppi.build import ConfigError
 from torch_mppi.report import report
 from torch_mppi.run import CONF_DIR, run
+from torch_mppi.run import cli as cli_function
 
 TINY = ["controller.num_samples=16", "sim.duration=0.1", "progress=false"]
 METRIC_KEYS = {
@@ -129,14 +131,11 @@ def test_cli_single_run(tmp_path):
 
 @pytest.mark.cli
 def test_console_script_is_the_command_line(tmp_path):
-    import importlib
-    import tomllib
-
-    target = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]["torch-mppi"]
+    found = re.search(r'^torch-mppi = "([\w.]+:\w+)"$', (REPO / "pyproject.toml").read_text(), re.MULTILINE)
+    assert found, "pyproject.toml names no torch-mppi script"
+    target = found.group(1)
     module, name = target.split(":")
-    from torch_mppi.run import cli as command_line
-
-    assert getattr(importlib.import_module(module), name) is command_line
+    assert getattr(importlib.import_module(module), name) is cli_function
     script = Path(sys.executable).with_name("torch-mppi")  # installed beside the interpreter of this environment
     if not script.is_file():
         pytest.skip("the torch-mppi script is not installed in this environment")
