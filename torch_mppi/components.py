@@ -39,10 +39,10 @@ class Components(tuple):
         """The components of ``x (..., n)``, each of the full batch shape."""
         return cls(x.unbind(-1))
 
-    def stack(self) -> Tensor:
-        """Back to one tensor ``(..., n)``."""
+    def stack(self, dim: int = -1) -> Tensor:
+        """Back to one tensor ``(..., n)`` (the components along ``dim``: ``0`` gives ``(n, ...)``)."""
         shape = torch.broadcast_shapes(*(p.shape for p in self))
-        return torch.stack([p.expand(shape) for p in self], dim=-1)
+        return torch.stack([p.expand(shape) for p in self], dim=dim)
 
 
 def _elementwise() -> frozenset:

@@ -367,10 +367,7 @@ class SamplingController:
         end, total = rollout_of(self.model, self.step_of, Components(rollout[:nx].unbind(0)), controls, self.cost,
                                 self.step_dt, rollout[nx], states)
         out = torch.stack([*end, total])
-        if states is None:
-            return (out,)
-        shape = out.shape[1:]
-        return out, torch.stack([torch.stack([p.expand(shape) for p in s]) for s in states])
+        return (out,) if states is None else (out, torch.stack([s.stack(0) for s in states]))
 
     def finish_stage(self, rollout: Tensor, knots_t: Tensor, clamped: Tensor, *fields_: Tensor) -> tuple[Tensor, ...]:
         """Terminal cost, update, bounds, and the shift: ``(cost, weights, u, updated plan, *updated state,
