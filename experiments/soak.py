@@ -160,18 +160,20 @@ def main() -> None:
     unknown = [m for m in modes if m not in MODES]
     if unknown:
         parser.error(f"--modes: {', '.join(unknown)} not accepted; the modes are {', '.join(MODES)}")
+
+    def child_command(mode: str, steps: int, every: int, out: str) -> list[str]:
+        return [sys.executable, __file__, "--recording", mode, "--steps", str(steps), "--every", str(every),
+                "--samples", str(args.samples), "--threads", str(args.threads), "--checkpoint-every",
+                str(args.checkpoint_every), "--out", out, *(f"--set={s}" for s in args.set)]  # fmt: skip
+
     if not args.cold:  # compile (or load) every mode's graphs first, so that every mode starts the same way
         for mode in modes:
             print(f"{MODES[mode][0]}: warming the compile cache (200 steps)", flush=True)
-            subprocess.run([sys.executable, __file__, "--recording", mode, "--steps", "200", "--every", "1000",
-                            "--samples", str(args.samples), "--threads", str(args.threads), "--out",
-                            str(Path(args.out) / "warmup"), *(f"--set={s}" for s in args.set)],
-                           env=env, stdout=subprocess.DEVNULL, check=True)  # fmt: skip
+            subprocess.run(child_command(mode, 200, 1000, str(Path(args.out) / "warmup")), env=env,
+                           stdout=subprocess.DEVNULL, check=True)
     for mode in modes:
-        cmd = [sys.executable, __file__, "--recording", mode, "--steps", str(args.steps), "--every", str(args.every),
-               "--samples", str(args.samples), "--threads", str(args.threads), "--checkpoint-every",
-               str(args.checkpoint_every), "--out", args.out, *(f"--set={s}" for s in args.set)]  # fmt: skip
         rows = results.setdefault(mode, [])
+        cmd = child_command(mode, args.steps, args.every, args.out)
         with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env) as proc:
             for line in proc.stdout:
                 if line.startswith("{"):

@@ -203,10 +203,9 @@ def build_recording(cfg: DictConfig) -> dict[str, Any] | None:
             raise ValueError(
                 f"best={node.best} and random={node.random} draw no rollout: best + random >= 1 is required"
             )
-    if footer == "auto":
-        footer = "true" if cfg.sim.duration / cfg.sim.dt <= FOOTER_MAX_STEPS + 0.5 else "false"
+    short = cfg.sim.duration / cfg.sim.dt <= FOOTER_MAX_STEPS + 0.5
     return {**{k: node[k] for k in ("best", "random", "max_points", "trail_steps", "plan", "send_every")},
-            "footer": footer == "true"}
+            "footer": footer == "true" or (footer == "auto" and short)}
 
 
 def _number_rows(key: str, node: Any) -> list[list[float]]:
