@@ -222,8 +222,10 @@ class Recorder:
         self._last_tip: np.ndarray | None = None  # the tip at the last recorded x_k: the next segment's start
         self.steps, self.closed = 0, False
         self._x: Tensor | None = None
-        self._buffer: list[dict] = []
+        self._buffer: list[tuple] = []
         self._drawn_times: tuple | None = None
+        self._drawn_slots: tuple | None = None
+        self._dt = dt
         self._cost: Cost = Cost()
         self.stream = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or str(uuid.uuid4()))
         self.stream.set_log_time_enabled(False)  # only the step and time timelines
@@ -276,46 +278,42 @@ class Recorder:
     def __call__(self, step: int, x_next: Tensor, u: Tensor, diagnostics, controller) -> None:
         """Record control step ``step`` (the observer signature of ``simulate``).
 
-        Only the selection happens here (the samples to draw, the plan); forward kinematics, the running
-        cost and the conversion to Rerun's columns run once per ``send_every`` steps, batched.
+        Only the selection happens here, in four tensor operations on the states' device (rank the weights,
+        pick the drawn samples, gather their drawn states, the plan's weighted mean); forward kinematics, the
+        running cost and the conversion to Rerun's columns run once per ``send_every`` steps, batched.
         """
         samples = controller.last_samples
         if samples is None or samples.states is None:
             raise ValueError("the recorder draws the sampled rollouts: build the controller with keep_states=True")
-        x_k = _first(samples.states[..., 0, 0, :] if self._x is None else self._x, 1)
+        x_k = _first(samples.states[..., 0, 0, :] if self._x is None else self._x, 1)  # every rollout starts here
         states = _first(samples.states, 3)  # (K, T + 1, nx)
         weights = getattr(controller, "last_weights", None)
-        w = _first(weights, 1) if weights is not None else torch.softmax(-_first(samples.cost, 1), -1)
-        w_cpu = w.detach().cpu()  # what is kept is on the CPU (a no-op there): drawing happens on the CPU
-        chosen = self._choose(w_cpu)
+        w = (_first(weights, 1) if weights is not None else torch.softmax(-_first(samples.cost, 1), -1)).detach()
         times = self._times(states.shape[-2], states.device)
+        chosen = torch.argsort(w, descending=True)[self._slots(w.shape[-1], len(self._buffer), w.device)]
         if self.plan == "rollout":
             plan = self._plan_rollout(controller, samples)
-        else:
-            # sum_k w_k x_k(t), as a product over K, which is innermost in the kept states (time first)
-            plan = states.movedim((-2, -1), (0, 1)) @ w.to(states.dtype)
+        else:  # sum_k w_k x_k(t): a product over K, which is innermost in the kept states (time first)
+            plan = (w.to(states.dtype) @ states.flatten(1)).view(states.shape[1:])
         dt = controller.control_dt if self.dt is None else self.dt
         if not self._blueprint_sent:
             self.stream.send_blueprint(default_blueprint(self.radius, self.trail_steps, dt), make_active=False)
             self._blueprint_sent = True
-        self._buffer.append({
-            "step": step,
-            "time": step * dt,
-            "x": x_k.detach().cpu(),
-            # every sampled rollout starts at the state the controller saw: that once, then (S, P - 1, nx)
-            "start": states[0, 0].detach().cpu(),
-            "paths": states[chosen.to(states.device)[:, None], times[1:]].detach().cpu(),
-            "weights": w_cpu[chosen],
-            "plan": plan[times.to(plan.device)].detach().cpu(),
-            "x_next": _first(x_next, 1).detach().cpu(),
-            "u": _first(u, 1).detach().cpu(),
-            "sampler": [diagnostics.as_dict().get(name, math.nan) for name in _SAMPLER_SERIES],  # NaN: not this
-            # variant's (a CEM has no free energy)
-            "compute_ms": 1e3 * float(diagnostics.wall_time),
-        })
+        self._buffer.append((
+            step,
+            x_k.detach(),
+            states[chosen[:, None], times[1:]].detach(),  # (S, P - 1, nx): the first state is x_k
+            w[chosen],
+            plan.detach(),  # (T + 1, nx)
+            _first(x_next, 1).detach(),
+            _first(u, 1).detach(),
+            [diagnostics.as_dict().get(name, math.nan) for name in _SAMPLER_SERIES],  # NaN: not this variant's
+            1e3 * float(diagnostics.wall_time),
+        ))
         self._cost = controller.cost
         self._x = x_next.detach()
         self.steps += 1
+        self._dt = dt
         if len(self._buffer) >= self.send_every:
             self._send()
 
@@ -328,15 +326,18 @@ class Recorder:
             self._drawn_times = (key, times.to(device))
         return self._drawn_times[1]
 
-    def _choose(self, w: Tensor) -> Tensor:
-        """Indices of the ``best`` highest-weight samples and ``random`` others, ``(S,)``."""
-        k = w.shape[-1]
-        best = torch.topk(w, min(self.best, k)).indices
-        rest = torch.ones(k, dtype=torch.bool)
-        rest[best] = False
-        others = rest.nonzero().squeeze(-1)
-        pick = torch.randperm(others.numel(), generator=self.generator)[: self.random]
-        return torch.cat((best, others[pick]))
+    def _slots(self, k: int, i: int, device: torch.device) -> Tensor:
+        """Ranks (0: the highest weight) of the samples drawn at the ``i``-th buffered step, ``(S,)``: the
+        ``best`` first ranks, then ``random`` distinct ranks among the others, drawn for every step of a send at
+        once."""
+        key = (k, device)
+        if i == 0 or self._drawn_slots is None or self._drawn_slots[0] != key:
+            best = min(self.best, k)
+            keys = torch.rand(self.send_every, k - best, generator=self.generator)
+            others = keys.topk(min(self.random, k - best), dim=-1).indices
+            ranks = torch.cat((torch.arange(best).expand(self.send_every, best), best + others), dim=-1)
+            self._drawn_slots = (key, ranks.to(device))
+        return self._drawn_slots[1][i]
 
     def _plan_rollout(self, controller, samples) -> Tensor:
         """States ``(T + 1, nx)`` of episode 0 along the updated plan, rolled out through the model from x_k."""
@@ -353,12 +354,14 @@ class Recorder:
         buf, self._buffer = self._buffer, []
         if not buf:
             return
-        n, nx = len(buf), buf[0]["x"].shape[-1]
-        stack = lambda key: torch.stack([b[key] for b in buf])  # noqa: E731
-        x, paths, plans, x_next, u = stack("x"), stack("paths"), stack("plan"), stack("x_next"), stack("u")
+        steps, xs, paths, weights, plans, x_next, u, sampler, compute_ms = zip(*buf)
+        x = torch.stack(xs).cpu()
+        n, nx = x.shape
+        paths, plans = torch.stack(paths).cpu(), torch.stack(plans).cpu()
+        plans = plans[:, self._drawn_times[1].cpu()]  # (n, P, nx)
+        x_next, u = torch.stack(x_next).cpu(), torch.stack(u).cpu()
         s, p = paths.shape[1], paths.shape[2] + 1
-        starts = stack("start").to(x.dtype)
-        batch = torch.cat((x, starts, paths.reshape(-1, nx).to(x.dtype), plans.reshape(-1, nx).to(x.dtype)))
+        batch = torch.cat((x, x, paths.reshape(-1, nx).to(x.dtype), plans.reshape(-1, nx).to(x.dtype)))
         links = [*self.drawn_links, self.kinematics.end_link]
         on = self.system.device  # the kinematics and the cost live on the system's device
         with torch.no_grad():
@@ -376,7 +379,7 @@ class Recorder:
         previous = tips[:1] if self._last_tip is None else self._last_tip  # a segment per step: x_{k-1} to x_k
         segments = np.stack((np.concatenate((previous, tips[: n - 1])), tips[:n]), axis=1)  # (n, 2, 3)
         self._last_tip = tips[n - 1 : n]
-        w = stack("weights").double()
+        w = torch.stack(weights).cpu().double()
         colors = weight_colors((w / w.amax(-1, keepdim=True).clamp(min=1e-300)).reshape(-1).numpy())
         columns = {
             "world/tip_trail": rr.LineStrips3D.columns(strips=segments),
@@ -387,14 +390,14 @@ class Recorder:
             M = poses[:, i]
             columns[f"world/robot/{link}"] = rr.Transform3D.columns(translation=M[:, :3, 3], mat3x3=M[:, :3, :3])
         scalars = {"series/state": x, "series/control": u, "series/cost/running": running}  # (n, nx), (n, nu), (n,)
-        sampler = torch.tensor([[_scalar(v) for v in b["sampler"]] for b in buf], dtype=torch.float64)
+        sampler = torch.tensor([[_scalar(v) for v in values] for values in sampler], dtype=torch.float64)
         scalars |= {f"series/sampler/{name}": sampler[:, i] for i, name in enumerate(_SAMPLER_SERIES)}
-        scalars["series/timing/compute_ms"] = torch.tensor([b["compute_ms"] for b in buf])
+        scalars["series/timing/compute_ms"] = torch.tensor(compute_ms)
         for entity, values in scalars.items():
             columns[entity] = rr.Scalars.columns(scalars=values.detach().double().numpy())
         index = [
-            rr.TimeColumn("step", sequence=[b["step"] for b in buf]),
-            rr.TimeColumn("time", duration=[b["time"] for b in buf]),
+            rr.TimeColumn("step", sequence=steps),
+            rr.TimeColumn("time", duration=[k * self._dt for k in steps]),
         ]
         for entity, column in columns.items():
             self.stream.send_columns(entity, indexes=index, columns=column)

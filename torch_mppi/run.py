@@ -24,20 +24,23 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import hydra
-import torch
-from hydra.core.hydra_config import HydraConfig
-from hydra.errors import CompactHydraException
-from hydra.types import RunMode
-from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from torch_mppi._imports import without_collections
 
-from torch_mppi import checkpoint, compile_cache, outputs
-from torch_mppi.build import Built, ConfigError, build
-from torch_mppi.jobs import run_in_child
-from torch_mppi.metrics import aggregate, evaluate, evaluate_reach, tuning_objective
-from torch_mppi.report import parse_overrides, swept_keys
-from torch_mppi.sim import EpisodeStore, Observer, simulate
+with without_collections():  # Hydra, OmegaConf and the app's modules load faster (torch_mppi._imports)
+    import hydra
+    import torch
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.errors import CompactHydraException
+    from hydra.types import RunMode
+    from omegaconf import DictConfig, OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from torch_mppi import checkpoint, compile_cache, outputs
+    from torch_mppi.build import Built, ConfigError, build
+    from torch_mppi.jobs import run_in_child
+    from torch_mppi.metrics import aggregate, evaluate, evaluate_reach, tuning_objective
+    from torch_mppi.report import parse_overrides, swept_keys
+    from torch_mppi.sim import EpisodeStore, Observer, simulate
 
 
 def _conf_dir() -> Path:
@@ -60,12 +63,13 @@ def make_observers(cfg: DictConfig, output_dir: Path, built: Built) -> list[Obse
     unless ``recording.enabled=false`` (then rerun is not even imported and no stream is created)."""
     if built.recording is None:
         return []
-    from torch_mppi.recording import Recorder
+    with without_collections():  # Rerun and pytorch_kinematics load here (torch_mppi._imports)
+        from torch_mppi.recording import Recorder
 
-    built.controller.keep_states = True  # the recorder draws the sampled rollouts
-    target = list(cfg.cost.target) if cfg.cost.name == "reach" else None
-    path = Path(output_dir) / "recording.rrd"
-    return [Recorder(built.model, path, dt=built.sim["dt"], target=target, **built.recording)]
+        built.controller.keep_states = True  # the recorder draws the sampled rollouts
+        target = list(cfg.cost.target) if cfg.cost.name == "reach" else None
+        path = Path(output_dir) / "recording.rrd"
+        return [Recorder(built.model, path, dt=built.sim["dt"], target=target, **built.recording)]
 
 
 def _close(observers: Sequence[Observer]) -> None:
