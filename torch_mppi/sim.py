@@ -149,20 +149,21 @@ def mismatched(
 
 
 def _plant_step(plant: ControlAffineSystem, cost: Cost, substeps: int, h: float) -> Callable[..., tuple[Tensor, ...]]:
-    """``(x, u, u_plant, w, *params) -> (x_next, q(x_next, u))``: RK4 substeps of the plant, process noise ``w``
-    on the velocities (an empty ``w`` for none); ``params`` (optional) replace the plant's parameters."""
+    """``(x, u, u_plant, w, *params) -> (x_next, q(x_next, u), finite)``: RK4 substeps of the plant, process noise
+    ``w`` on the velocities (an empty ``w`` for none); ``params`` (optional) replace the plant's parameters;
+    ``finite``: whether every entry of ``x_next`` is finite (0-d; in the compiled step, no operation of its own)."""
     names = list(plant.params)
     # made once: on a GPU a tensor from a list is a copy that waits for the device
     vel = torch.tensor(list(plant.velocity_index), dtype=torch.int64, device=plant.device)
 
-    def step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor, *params: Tensor) -> tuple[Tensor, Tensor]:
+    def step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor, *params: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         model = plant.replace(**dict(zip(names, params))) if params else plant
         x_next = x
         for _ in range(substeps):
             x_next = rk4(model, x_next, u_plant, h)
         if w.numel():
             x_next = x_next.index_add(-1, vel, w)
-        return x_next, cost.running(x_next, u)
+        return x_next, cost.running(x_next, u), torch.isfinite(x_next).all()
 
     return step
 
@@ -263,9 +264,9 @@ def simulate(
         if wiener is not None:
             w = wiener.increments(tuple(x.shape[:-1]), dt, gen)
         if compiled_step is not None:
-            x_next, cost = compiled_step(x, u, u_plant, w, *plant.params.values())
+            x_next, cost, finite = compiled_step(x, u, u_plant, w, *plant.params.values())
         else:
-            x_next, cost = plant_step(x, u, u_plant, w)
+            x_next, cost, finite = plant_step(x, u, u_plant, w)
         store.costs.append(cost)
         store.commands.append(u)
         store.applied.append(u_plant)
@@ -279,7 +280,7 @@ def simulate(
             observer(k, x, u, info, controller)
         if progress is not None:
             progress(k + 1, steps)
-        if not bool(torch.isfinite(x).all()):  # the plant diverged: every step up to here is kept
+        if not bool(finite):  # the plant diverged: every step up to here is kept
             episode = store.episode(dt, controller.kept_plan_count, compiled_so_far() - compile_start)
             episode.diverged = True
             return episode
