@@ -21,7 +21,7 @@ progress: true   # a tqdm progress bar while the episode runs
 recording:       # the Rerun recording, recording.rrd in the run's folder (python -m torch_mppi.view RUN_DIR)
   enabled: true  # false: no Rerun stream at all
   best: 32       # highest-weight sampled rollouts drawn per step (as tip paths, coloured by weight)
-  random: 8      # and this many other samples, drawn at random
+  random: 8      # and this many samples drawn at random (among all K)
   max_points: 8  # points per drawn tip path at most (subsampled in time)
   trail_steps: 300   # steps of the tip's trail
   plan: mean     # mean (weighted mean of the sampled trajectories, free) | rollout (the updated plan through the model)

@@ -282,3 +282,18 @@ def test_a_tip_that_is_not_the_urdf_end_link_is_not_used():
 
     model = Shifted()
     assert planar_tip(model, Kinematics.of(model)) is None
+
+
+def test_the_drawn_samples_are_the_highest_weights_and_distinct_random_ones(tmp_path):
+    rec = Recorder(Acrobot(), tmp_path / "r.rrd", best=5, random=3, send_every=4)
+    g = torch.Generator().manual_seed(1)
+    counts = torch.zeros(20)
+    for step in range(400):
+        w = torch.rand(20, generator=g)
+        chosen = rec._choose(w, step % 4)
+        assert set(chosen[:5].tolist()) == set(torch.topk(w, 5).indices.tolist())
+        assert len(set(chosen[5:].tolist())) == 3  # distinct random ones
+        counts[chosen[5:]] += 1
+    # uniform among all 20: 60 draws each expected (400 steps x 3 / 20), well within a 4-sigma band
+    assert float((counts - 60).abs().max()) < 4 * (60 * (1 - 3 / 20)) ** 0.5
+    rec.close()

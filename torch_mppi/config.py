@@ -115,7 +115,7 @@ class RecordingConfig:
 
     enabled: bool = True
     best: int = 32  # highest-weight rollouts drawn per step
-    random: int = 8  # and this many others, drawn at random
+    random: int = 8  # and this many samples drawn at random (among all K)
     max_points: int = 8  # points per drawn tip path at most
     trail_steps: int = 300  # steps of the tip's trail
     plan: str = "mean"  # mean | rollout: how the updated plan's path is drawn

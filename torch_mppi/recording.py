@@ -150,7 +150,10 @@ def _first(t: Tensor, trailing: int) -> Tensor:
 
 
 def _scalar(value: Tensor | float) -> float:
-    return float(torch.as_tensor(value).reshape(-1)[0])
+    """The value of episode 0 (a float, or the first element of a tensor)."""
+    if isinstance(value, Tensor) and value.numel() != 1:
+        value = value.reshape(-1)[0]
+    return float(value)
 
 
 class Recorder:
@@ -160,7 +163,8 @@ class Recorder:
         system: what is drawn (its URDF, through :meth:`Kinematics.of`), usually the controller's model.
         path: the ``.rrd`` file, created (with its folder) and written as the run goes.
         dt: the control period in seconds, for the ``time`` timeline (default: the controller's ``control_dt``).
-        best, random: how many highest-weight rollouts and how many other random ones are drawn per step.
+        best, random: how many highest-weight rollouts, and how many rollouts drawn at random (uniformly among
+            all K, distinct from each other; one may also be among the best), are drawn per step.
         max_points: at most this many points per drawn tip path: every ``stride``-th state of the rollout
             and its last (a 10-knot horizon of 11 states is drawn with 6).
         trail_steps: how many past steps the tip trail shows.
@@ -278,9 +282,9 @@ class Recorder:
     def __call__(self, step: int, x_next: Tensor, u: Tensor, diagnostics, controller) -> None:
         """Record control step ``step`` (the observer signature of ``simulate``).
 
-        Only the selection happens here, in four tensor operations on the states' device (rank the weights,
-        pick the drawn samples, gather their drawn states, the plan's weighted mean); forward kinematics, the
-        running cost and the conversion to Rerun's columns run once per ``send_every`` steps, batched.
+        Only the selection happens here, in a few tensor operations on the states' device (the highest weights,
+        the drawn samples' states, the plan's weighted mean); forward kinematics, the running cost and the
+        conversion to Rerun's columns run once per ``send_every`` steps, batched.
         """
         samples = controller.last_samples
         if samples is None or samples.states is None:
@@ -290,7 +294,7 @@ class Recorder:
         weights = getattr(controller, "last_weights", None)
         w = (_first(weights, 1) if weights is not None else torch.softmax(-_first(samples.cost, 1), -1)).detach()
         times = self._times(states.shape[-2], states.device)
-        chosen = torch.argsort(w, descending=True)[self._slots(w.shape[-1], len(self._buffer), w.device)]
+        chosen = self._choose(w, len(self._buffer))
         if self.plan == "rollout":
             plan = self._plan_rollout(controller, samples)
         else:  # sum_k w_k x_k(t): a product over K, which is innermost in the kept states (time first)
@@ -326,17 +330,19 @@ class Recorder:
             self._drawn_times = (key, times.to(device))
         return self._drawn_times[1]
 
+    def _choose(self, w: Tensor, i: int) -> Tensor:
+        """Indices of the samples drawn at the ``i``-th buffered step, ``(S,)``: the ``best`` highest weights ``w
+        (K,)`` (in no particular order), then the ``random`` ones of :meth:`_slots`."""
+        best = torch.topk(w, min(self.best, w.shape[-1]), sorted=False).indices
+        return torch.cat((best, self._slots(w.shape[-1], i, w.device)))
+
     def _slots(self, k: int, i: int, device: torch.device) -> Tensor:
-        """Ranks (0: the highest weight) of the samples drawn at the ``i``-th buffered step, ``(S,)``: the
-        ``best`` first ranks, then ``random`` distinct ranks among the others, drawn for every step of a send at
-        once."""
+        """The ``random`` samples (distinct indices below ``k``) drawn at the ``i``-th buffered step, ``(random,)``:
+        drawn for every step of a send at once."""
         key = (k, device)
         if i == 0 or self._drawn_slots is None or self._drawn_slots[0] != key:
-            best = min(self.best, k)
-            keys = torch.rand(self.send_every, k - best, generator=self.generator)
-            others = keys.topk(min(self.random, k - best), dim=-1).indices
-            ranks = torch.cat((torch.arange(best).expand(self.send_every, best), best + others), dim=-1)
-            self._drawn_slots = (key, ranks.to(device))
+            keys = torch.rand(self.send_every, k, generator=self.generator)
+            self._drawn_slots = (key, keys.topk(min(self.random, k), dim=-1).indices.to(device))
         return self._drawn_slots[1][i]
 
     def _plan_rollout(self, controller, samples) -> Tensor:
