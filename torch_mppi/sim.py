@@ -273,7 +273,10 @@ def simulate(
         store.times.append(info.wall_time - compiling)
         for name, value in info.as_dict().items():
             if name != "wall_time":
-                diags.setdefault(name, Steps()).append(torch.as_tensor(value))
+                kept = diags.get(name)
+                if kept is None:
+                    kept = diags[name] = Steps()
+                kept.append(torch.as_tensor(value))
         x = x_next
         store.states.append(x)
         for observer in observers:
