@@ -53,6 +53,7 @@ APPLICATION_ID = "torch_mppi"
 # viridis at five stops: weight 0 (dark blue) to the highest weight of the step (yellow)
 _VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=np.float64)
 _SAMPLER_SERIES = ("ess", "free_energy", "clamped")
+SLOT_BLOCK = 100  # steps whose random samples are drawn together
 
 
 def weight_colors(s: np.ndarray) -> np.ndarray:
@@ -338,12 +339,12 @@ class Recorder:
 
     def _slots(self, k: int, i: int, device: torch.device) -> Tensor:
         """The ``random`` samples (distinct indices below ``k``) drawn at the ``i``-th buffered step, ``(random,)``:
-        drawn for every step of a send at once."""
-        key = (k, device)
-        if i == 0 or self._drawn_slots is None or self._drawn_slots[0] != key:
-            keys = torch.rand(self.send_every, k, generator=self.generator)
+        drawn for up to ``SLOT_BLOCK`` steps at once."""
+        key, block = (k, device), min(self.send_every, SLOT_BLOCK)
+        if i % block == 0 or self._drawn_slots is None or self._drawn_slots[0] != key:
+            keys = torch.rand(block, k, generator=self.generator)
             self._drawn_slots = (key, keys.topk(min(self.random, k), dim=-1).indices.to(device))
-        return self._drawn_slots[1][i]
+        return self._drawn_slots[1][i % block]
 
     def _plan_rollout(self, controller, samples) -> Tensor:
         """States ``(T + 1, nx)`` of episode 0 along the updated plan, rolled out through the model from x_k."""
