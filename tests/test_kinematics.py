@@ -106,3 +106,26 @@ def test_packaged_urdfs_and_errors():
         Kinematics(acrobot_urdf(1.0, 1.0), joint_index=(0,))
     with pytest.raises(ValueError, match="required"):
         Kinematics(acrobot_urdf(1.0, 1.0)).positions(torch.zeros(3))
+
+
+def test_pytorch_kinematics_loads_without_its_unused_modules_which_stay_usable():
+    """In a fresh process: building the kinematics imports neither matplotlib's pyplot (the inverse kinematics)
+    nor scipy.linalg, and both are there for whoever uses them afterwards."""
+    import subprocess
+    import sys
+
+    code = "\n".join([
+        "import sys, torch",
+        "from torch_mppi.kinematics import Kinematics",
+        "from torch_mppi.systems import Acrobot",
+        "Kinematics.of(Acrobot())",
+        "print('matplotlib.pyplot' in sys.modules, 'scipy.linalg' in sys.modules)",
+        "import pytorch_kinematics as pk",
+        "assert pk.PseudoInverseIK.__name__ == 'PseudoInverseIK'",  # the ik module, imported at first use
+        "from arm_pytorch_utilities import linalg",
+        "root = linalg.sqrtm(torch.eye(2, dtype=torch.float64) * 4.0)",  # its module-level scipy.linalg
+        "import scipy.linalg",
+        "print(root.diag().tolist(), float(scipy.linalg.sqrtm([[9.0]])[0, 0].real))",
+    ])  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.split("\n")[:2] == ["False False", "[2.0, 2.0] 3.0"]

@@ -12,7 +12,8 @@ The cart-pole and acrobot URDFs are generated from the system's own parameters (
 drawn links always match the simulated ones; arm URDFs ship in ``torch_mppi/urdf/``.
 
 pytorch-kinematics is imported when a :class:`Kinematics` is built (without executing ``matplotlib.pyplot``,
-which it imports for its inverse kinematics: :func:`_pytorch_kinematics`).
+which it imports for its inverse kinematics, nor ``scipy.linalg`` until something uses it:
+:func:`_pytorch_kinematics`).
 It parses URDF origins in float32, so link offsets carry a relative rounding of about 1e-7 even when the
 chain is evaluated in float64.
 """
@@ -205,37 +206,58 @@ class Visual:
 
 
 def _pytorch_kinematics():
-    """``pytorch_kinematics``, imported without its inverse-kinematics module (unused here): that module imports
-    matplotlib's pyplot, most of the package's import time. Its names stay reachable: the first access to one
-    (``pytorch_kinematics.PseudoInverseIK``) imports it. Where anything differs, the package is imported as is."""
+    """``pytorch_kinematics``, imported without two modules that forward kinematics never uses, each put in place
+    by an empty stand-in for the duration of the import:
+
+    - ``pytorch_kinematics.ik``, the inverse kinematics: it imports matplotlib's pyplot, most of the package's
+      import time. Its names stay reachable: the first access to one (``pytorch_kinematics.PseudoInverseIK``)
+      imports it.
+    - ``scipy.linalg``, which the transforms import (through ``arm_pytorch_utilities``) for two functions that
+      forward kinematics never calls: about 0.1 s of every recorded run's start on a 2-core x86 CPU
+      (``python -X importtime``). Whoever uses it later gets the real module: ``scipy.linalg`` is imported at
+      its first access (scipy's own lazy submodules) or by an ``import`` as usual.
+
+    Where anything differs (either is imported already, scipy has no lazy submodules, the import fails), the
+    package is imported as is."""
     import importlib
     import sys
     import types
 
     if "pytorch_kinematics" in sys.modules:
         return sys.modules["pytorch_kinematics"]
-    name = "pytorch_kinematics.ik"
-    stub = types.ModuleType(name)
-    stub.__all__ = []
-    sys.modules[name] = stub
+    ik_name = "pytorch_kinematics.ik"
+    stubs = {ik_name: types.ModuleType(ik_name)}
+    scipy = sys.modules.get("scipy")
+    if "scipy.linalg" not in sys.modules and (scipy is None or callable(scipy.__dict__.get("__getattr__"))):
+        try:
+            scipy = importlib.import_module("scipy")
+        except ImportError:
+            scipy = None
+        if scipy is not None and callable(scipy.__dict__.get("__getattr__")) and "linalg" not in scipy.__dict__:
+            stubs["scipy.linalg"] = types.ModuleType("scipy.linalg")
+    for name, stub in stubs.items():
+        stub.__all__ = []
+        sys.modules[name] = stub
     try:
         import pytorch_kinematics as pk
     except Exception:  # noqa: BLE001 - import it as it is
-        sys.modules.pop("pytorch_kinematics", None)
-        sys.modules.pop(name, None)
+        for name in ("pytorch_kinematics", *stubs):
+            sys.modules.pop(name, None)
         import pytorch_kinematics as pk
 
         return pk
     finally:
-        if sys.modules.get(name) is stub:
-            del sys.modules[name]
-    if pk.__dict__.get("ik") is stub:
-        del pk.ik
+        for name, stub in stubs.items():
+            if sys.modules.get(name) is stub:
+                del sys.modules[name]
+            parent, _, child = name.rpartition(".")
+            if sys.modules.get(parent) is not None and sys.modules[parent].__dict__.get(child) is stub:
+                delattr(sys.modules[parent], child)
 
     def __getattr__(attr: str):  # the inverse kinematics, imported at its first use
         if attr.startswith("__"):
             raise AttributeError(attr)
-        ik = importlib.import_module(name)
+        ik = importlib.import_module(ik_name)
         if attr == "ik":
             return ik
         try:
