@@ -1,8 +1,8 @@
 """torch_mppi: batched Model Predictive Path Integral control in PyTorch."""
 
-from torch_mppi._imports import without_collections
+from torch_mppi._process import without_collections
 
-with without_collections():  # torch and the rest load faster (torch_mppi._imports)
+with without_collections():  # torch and the rest load faster (torch_mppi._process)
     import torch_mppi.compiled  # noqa: F401  (registers the compiled engine of compile=True)
     from torch_mppi.controllers import (
         CEM,

@@ -24,9 +24,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from torch_mppi._imports import without_collections
+from torch_mppi import _process
+from torch_mppi._process import without_collections
 
-with without_collections():  # Hydra, OmegaConf and the app's modules load faster (torch_mppi._imports)
+with without_collections():  # Hydra, OmegaConf and the app's modules load faster (torch_mppi._process)
     import hydra
     import torch
     from hydra.core.hydra_config import HydraConfig
@@ -63,7 +64,7 @@ def make_observers(cfg: DictConfig, output_dir: Path, built: Built) -> list[Obse
     unless ``recording.enabled=false`` (then rerun is not even imported and no stream is created)."""
     if built.recording is None:
         return []
-    with without_collections():  # Rerun and pytorch_kinematics load here (torch_mppi._imports)
+    with without_collections():  # Rerun and pytorch_kinematics load here (torch_mppi._process)
         from torch_mppi.recording import Recorder
 
         built.controller.keep_states = True  # the recorder draws the sampled rollouts
@@ -315,15 +316,16 @@ def main(cfg: DictConfig) -> float | None:
 def cli() -> None:
     """The command line (``python -m torch_mppi.run``, the ``torch-mppi`` script): :func:`main`, then a quick exit.
 
-    When the run is over every file is written and closed; what is left is the interpreter's teardown, whose
-    final garbage collection walks every object of torch, Hydra and Rerun (most of the teardown's time).
-    ``gc.freeze()`` moves those objects out of the collector's reach first, so that teardown skips them; exit
-    handlers still run. Frozen once before the run too, the modules imported so far are not walked again by the
+    When the run is over every file is written and closed; what is left is the interpreter's teardown. In the
+    app's process it is skipped after the exit handlers have run (:mod:`torch_mppi._process`); elsewhere (a
+    caller of this function) ``gc.freeze()`` at the end keeps its final collection off the objects of torch,
+    Hydra and Rerun. Frozen once before the run too, the modules imported so far are not walked again by the
     run's own collections.
     """
     gc.freeze()
     main()
     gc.freeze()
+    _process.run_complete()
 
 
 if __name__ == "__main__":

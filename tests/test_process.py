@@ -1,4 +1,4 @@
-"""torch_mppi/_imports.py: the package loads without the cyclic collector, which a program that imports it gets
+"""torch_mppi/_process.py: the package loads without the cyclic collector, which a program that imports it gets
 back as it was (nothing frozen); only the app's own process freezes what it loaded."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import sys
 import pytest
 from hydra_util import REPO, env
 
-from torch_mppi import _imports
-from torch_mppi._imports import app_process, without_collections
+from torch_mppi import _process
+from torch_mppi._process import app_process, without_collections
 
 
 def _python(code: str) -> str:
@@ -50,7 +50,7 @@ def test_the_app_process_is_recognised_from_the_command_line(monkeypatch, orig_a
 
 
 def test_the_app_process_freezes_what_it_loaded(monkeypatch):
-    monkeypatch.setattr(_imports, "app_process", lambda: True)
+    monkeypatch.setattr(_process, "app_process", lambda: True)
     before = gc.get_freeze_count()
     try:
         with without_collections():
@@ -58,3 +58,38 @@ def test_the_app_process_freezes_what_it_loaded(monkeypatch):
         assert gc.get_freeze_count() >= before + 1000 and gc.isenabled()
     finally:
         gc.unfreeze()
+
+
+@pytest.mark.cli
+def test_the_app_ends_after_its_exit_handlers_with_every_output_complete(tmp_path):
+    """The quick exit of a complete run: status 0, the summary line reaches a pipe, run.log has the run's last
+    record, the recording has its footer (Rerun warns when reading a file without one) and every step."""
+    import json
+    import warnings
+
+    from rerun.chunk import RrdReader
+
+    out = tmp_path / "run"
+    done = subprocess.run(
+        [sys.executable, "-m", "torch_mppi.run", "system=cartpole", "controller.num_samples=16", "sim.duration=0.2",
+         "progress=false", f"hydra.run.dir={out}"],
+        cwd=REPO, env=env(), capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    summary = json.loads((out / "metrics.json").read_text())["summary"]
+    assert done.stdout.strip().endswith(f"{summary} -> {out}")
+    assert summary in (out / "run.log").read_text()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        chunks = RrdReader(out / "recording.rrd").stream().to_chunks()
+    assert not [w for w in caught if "footer" in str(w.message).lower()]
+    rows = sum(c.to_record_batch().num_rows for c in chunks if c.entity_path == "/series/state" and not c.is_static)
+    assert rows == 20
+
+
+@pytest.mark.cli
+def test_a_refused_value_still_exits_with_its_own_status(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "torch_mppi.run", "controller.num_samples=0",
+                           f"hydra.run.dir={tmp_path / 'run'}"], cwd=REPO, env=env(), capture_output=True,
+                          text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 2 and "controller.num_samples=0" in done.stderr

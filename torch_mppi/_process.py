@@ -1,0 +1,79 @@
+"""The app's process, its start and its end: imports without the cyclic garbage collector, and an exit that
+skips the interpreter's teardown once the run is complete.
+
+**Imports.** Importing torch, Hydra, Rerun and the rest creates about a million objects and almost no garbage,
+yet the collector runs over and over while they load, each full collection walking everything loaded so far
+(about 0.3 s of the app's startup on a 2-core CPU, timed with ``gc.callbacks``). Inside
+:func:`without_collections` the collector is paused; on leaving it is switched back on only if it was on
+before, so a caller's own choice stands. In the app's own process (:func:`app_process`) the loaded objects are
+also moved out of the collector's reach on leaving (``gc.freeze()``): else the first collection after the
+pause walks all of them at once (0.1-0.17 s there). A program that imports the package keeps its collector as
+it was: nothing of it is frozen.
+
+**Exit.** When the app's run is complete (:func:`run_complete`, called by the command line once ``main``
+returned: every file written and closed, the recording's stream disconnected), the interpreter's teardown is
+left out: deallocating every module's objects and the libraries' own destructors took about 0.15 s of the
+command's wall time. The process still runs everything a normal exit runs first (the interpreter waits for
+its non-daemon threads, then calls every exit handler, Python's logging's among them), because the handler
+that ends it is registered before any other (by this module, imported first) and so is called last; it
+flushes stdout and stderr and ends the process with status 0. A run that fails, is refused or is stopped by
+a signal exits as usual, with its own status.
+"""
+
+from __future__ import annotations
+
+import atexit
+import gc
+import os
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+APP_MODULE = "torch_mppi.run"
+APP_SCRIPT = "torch-mppi"
+
+
+def app_process() -> bool:
+    """Whether this process is the app's command line: ``python [options] -m torch_mppi.run ...`` or the
+    ``torch-mppi`` console script (read from ``sys.orig_argv``, the interpreter's own command line)."""
+    argv = list(getattr(sys, "orig_argv", ()))
+    ran_module = any(a == "-m" and b == APP_MODULE for a, b in zip(argv, argv[1:]))
+    return ran_module or os.path.basename(sys.argv[0] if sys.argv else "") == APP_SCRIPT
+
+
+@contextmanager
+def without_collections() -> Iterator[None]:
+    """Pause the cyclic garbage collector for the block (reference counting still frees what it can); in the
+    app's process, freeze what the block loaded before the collector is back on."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if app_process():
+            gc.freeze()
+        if enabled:
+            gc.enable()
+
+
+_complete = [False]
+
+
+def run_complete() -> None:
+    """Say that the app's run is over and its files are closed: the process ends after its exit handlers."""
+    _complete[0] = True
+
+
+def _end_after_the_exit_handlers() -> None:
+    if not _complete[0]:
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # closed, or a broken pipe: nothing more can be written there
+            pass
+    os._exit(0)
+
+
+if app_process():
+    atexit.register(_end_after_the_exit_handlers)  # first registered: called after every other exit handler
