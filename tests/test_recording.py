@@ -11,7 +11,8 @@ from rerun.chunk import RrdReader
 from torch_mppi import MPPI, GaussianNoise, simulate, swingup_cost
 from torch_mppi.costs import reach_cost
 from torch_mppi.kinematics import Kinematics
-from torch_mppi.recording import Recorder, planar_tip, weight_colors
+from torch_mppi.recording import Recorder, planar_tip
+from torch_mppi.recording_layout import weight_colors
 from torch_mppi.systems import Acrobot, Arm7, CartPole, PlanarArm
 
 SERIES = ["series/cost/running", "series/sampler/clamped", "series/sampler/ess", "series/sampler/free_energy",
@@ -255,7 +256,7 @@ def test_weight_colors_run_from_dark_blue_to_yellow():
 
 def test_the_view_frames_the_reach_of_each_system():
     from torch_mppi.kinematics import Kinematics
-    from torch_mppi.recording import reach
+    from torch_mppi.recording_layout import reach
 
     for system, radius in ((Acrobot(), 2.0), (CartPole(), 1.0), (PlanarArm(), 1.2)):
         assert reach(Kinematics.of(system)) == pytest.approx(radius, rel=1e-6)

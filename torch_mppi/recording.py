@@ -1,4 +1,4 @@
-"""Rerun recordings of closed-loop runs: the only module that imports rerun.
+"""Rerun recordings of closed-loop runs (with :mod:`torch_mppi.recording_layout`, the only modules that import rerun).
 
 A :class:`Recorder` is an observer of :func:`torch_mppi.sim.simulate`. It streams the run to an ``.rrd`` file
 as it goes, every ``send_every`` control steps (closing it on an exception writes the rest, so an interrupted
@@ -26,9 +26,7 @@ Entities (world: the plane point ``(x, y)`` of the systems' conventions, x right
   component), ``series/cost/running``, ``series/sampler/ess``,
   ``series/sampler/free_energy``, ``series/sampler/clamped``, ``series/timing/compute_ms``.
 
-A default blueprint is stored in the file: the 3D view beside the time series, its camera looking at the
-plane of motion from the front (from -y) at a distance that frames the whole workspace, so that the upright
-is in view from the first step, and the tip trail's visible time range. With a leading batch of episodes,
+A default blueprint (:mod:`torch_mppi.recording_layout`) is stored in the file. With a leading batch of episodes,
 episode 0 is recorded (the first index of every batch dimension).
 """
 
@@ -41,79 +39,17 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 import torch
 from torch import Tensor
 
 from torch_mppi.costs import Cost
 from torch_mppi.kinematics import Kinematics
+from torch_mppi.recording_layout import default_blueprint, reach, weight_colors
 from torch_mppi.rollout import rollout
 
 APPLICATION_ID = "torch_mppi"
-# viridis at five stops: weight 0 (dark blue) to the highest weight of the step (yellow)
-_VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=np.float64)
 _SAMPLER_SERIES = ("ess", "free_energy", "clamped")
 SLOT_BLOCK = 100  # steps whose random samples are drawn together
-
-
-def weight_colors(s: np.ndarray) -> np.ndarray:
-    """RGB colours (uint8) for relative weights ``s`` in [0, 1] (``w / max w``): viridis, dark blue to yellow."""
-    s = np.clip(np.nan_to_num(s), 0.0, 1.0)
-    stops = np.linspace(0.0, 1.0, len(_VIRIDIS))
-    rgb = np.stack([np.interp(s, stops, _VIRIDIS[:, c]) for c in range(3)], axis=-1)
-    return rgb.round().astype(np.uint8)
-
-
-FRAMING = 3.2  # camera distance in workspace radii: the circle of the reach fits in the 3D view with a margin
-
-
-def reach(kinematics: Kinematics) -> float:
-    """The radius of the workspace around the base: the farthest link origin (or tip) in the zero pose, where
-    the chains here lie straight (at least 0.5 m)."""
-    links = [*dict.fromkeys(v.link for v in kinematics.visuals()), kinematics.end_link]
-    with torch.no_grad():
-        q = torch.zeros(kinematics.n_joints, dtype=kinematics.dtype)
-        positions = kinematics.positions(q, links)
-    return max(0.5, float(positions.norm(dim=-1).max()))
-
-
-def trail_range(trail_steps: int, dt: float | None) -> rrb.VisibleTimeRanges:
-    """The last ``trail_steps`` steps before the time cursor, on the ``step`` timeline and (with the control
-    period ``dt``) on the ``time`` timeline."""
-    ranges = [rrb.VisibleTimeRange("step", start=rrb.TimeRangeBoundary.cursor_relative(seq=-(trail_steps - 1)),
-                                   end=rrb.TimeRangeBoundary.cursor_relative())]
-    if dt is not None:
-        ranges.append(rrb.VisibleTimeRange(
-            "time", start=rrb.TimeRangeBoundary.cursor_relative(seconds=-(trail_steps - 0.5) * dt),
-            end=rrb.TimeRangeBoundary.cursor_relative()))
-    return rrb.VisibleTimeRanges(ranges)
-
-
-def default_blueprint(radius: float = 2.0, trail_steps: int = 300, dt: float | None = None) -> rrb.Blueprint:
-    """The 3D view of the system beside the time series (state, control, cost, sampler, timing); the camera
-    looks at the plane of motion from the front and frames a workspace of ``radius`` metres around the base;
-    the tip trail's segments are shown over the last ``trail_steps`` steps (:func:`trail_range`)."""
-    sampler = rrb.Tabs(
-        rrb.TimeSeriesView(origin="series/sampler/ess", name="effective sample size"),
-        rrb.TimeSeriesView(origin="series/sampler/free_energy", name="free energy"),
-        rrb.TimeSeriesView(origin="series/sampler/clamped", name="clamped share"),
-        rrb.TimeSeriesView(origin="series/timing", name="compute time (ms)"),
-    )
-    series = rrb.Vertical(
-        rrb.TimeSeriesView(origin="series/state", name="state"),
-        rrb.TimeSeriesView(origin="series/control", name="control"),
-        rrb.TimeSeriesView(origin="series/cost", name="running cost"),
-        sampler,
-    )
-    eye = rrb.EyeControls3D(
-        kind=rrb.Eye3DKind.Orbital,
-        position=[0.0, -FRAMING * radius, 0.15 * radius],  # in front of the x-z plane, a little above it
-        look_target=[0.0, 0.0, 0.0],
-        eye_up=[0.0, 0.0, 1.0],
-    )
-    view3d = rrb.Spatial3DView(origin="world", name="system and sampled tip paths", eye_controls=eye,
-                               overrides={"world/tip_trail": trail_range(trail_steps, dt)})
-    return rrb.Blueprint(rrb.Horizontal(view3d, series, column_shares=[3, 2]), collapse_panels=True)
 
 
 def planar_tip(system, kinematics: Kinematics, atol: float = 1e-4):
