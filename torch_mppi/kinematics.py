@@ -227,8 +227,7 @@ def _pytorch_kinematics():
         return sys.modules["pytorch_kinematics"]
     ik_name = "pytorch_kinematics.ik"
     stubs = {ik_name: types.ModuleType(ik_name)}
-    scipy = sys.modules.get("scipy")
-    if "scipy.linalg" not in sys.modules and (scipy is None or callable(scipy.__dict__.get("__getattr__"))):
+    if "scipy.linalg" not in sys.modules:
         try:
             scipy = importlib.import_module("scipy")
         except ImportError:

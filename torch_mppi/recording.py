@@ -166,7 +166,6 @@ class Recorder:
         self._buffer: list[tuple] = []
         self._drawn_times: tuple | None = None
         self._drawn_slots: tuple | None = None
-        self._dt = dt
         self._cost: Cost = Cost()
         self.stream = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or str(uuid.uuid4()))
         self.stream.set_log_time_enabled(False)  # only the step and time timelines
@@ -242,6 +241,7 @@ class Recorder:
             self._blueprint_sent = True
         self._buffer.append((
             step,
+            step * dt,
             x_k.detach(),
             states[chosen[:, None], times[1:]].detach(),  # (S, P - 1, nx): the first state is x_k
             w[chosen],
@@ -254,7 +254,6 @@ class Recorder:
         self._cost = controller.cost
         self._x = x_next.detach()
         self.steps += 1
-        self._dt = dt
         if len(self._buffer) >= self.send_every:
             self._send()
 
@@ -297,7 +296,7 @@ class Recorder:
         buf, self._buffer = self._buffer, []
         if not buf:
             return
-        steps, xs, paths, weights, plans, x_next, u, sampler, compute_ms = zip(*buf)
+        steps, seconds, xs, paths, weights, plans, x_next, u, sampler, compute_ms = zip(*buf)
         x = torch.stack(xs).cpu()
         n, nx = x.shape
         paths, plans = torch.stack(paths).cpu(), torch.stack(plans).cpu()
@@ -340,7 +339,7 @@ class Recorder:
             columns[entity] = rr.Scalars.columns(scalars=values.detach().double().numpy())
         index = [
             rr.TimeColumn("step", sequence=steps),
-            rr.TimeColumn("time", duration=[k * self._dt for k in steps]),
+            rr.TimeColumn("time", duration=seconds),
         ]
         for entity, column in columns.items():
             self.stream.send_columns(entity, indexes=index, columns=column)

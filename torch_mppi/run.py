@@ -25,9 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from torch_mppi import _process
-from torch_mppi._process import without_collections
 
-with without_collections():  # Hydra, OmegaConf and the app's modules load faster (torch_mppi._process)
+with _process.without_collections():  # Hydra, OmegaConf and the app's modules load faster (torch_mppi._process)
     import hydra
     import torch
     from hydra.core.hydra_config import HydraConfig
@@ -64,7 +63,7 @@ def make_observers(cfg: DictConfig, output_dir: Path, built: Built) -> list[Obse
     unless ``recording.enabled=false`` (then rerun is not even imported and no stream is created)."""
     if built.recording is None:
         return []
-    with without_collections():  # Rerun and pytorch_kinematics load here (torch_mppi._process)
+    with _process.without_collections():  # Rerun and pytorch_kinematics load here (torch_mppi._process)
         from torch_mppi.recording import Recorder
 
         built.controller.keep_states = True  # the recorder draws the sampled rollouts
