@@ -113,3 +113,65 @@ def test_the_two_halves_of_the_pairs_are_independent_standard_normals():
         assert abs(float(z.mean())) < 0.01 and abs(float(z.std()) - 1.0) < 0.01
     assert abs(float(torch.corrcoef(torch.stack((first, second)))[0, 1])) < 0.01
     assert abs(float(torch.corrcoef(torch.stack((first**2, second**2)))[0, 1])) < 0.01  # not just uncorrelated
+
+
+@pytest.mark.parametrize("count, key", [(1, 0), (7, 12345), (4096, -7), (10001, 2**31 - 2)])
+def test_counter_planes_follow_their_documented_algorithm(count, key):
+    """Five uniforms per element (hash(hash(j count + i) ^ key)) -> R^2 = -2 log(u1 u2), its share w = u3 in the first
+    plane, the angles 2 pi u4 and 2 pi u5; standard_pair joins the planes' halves."""
+    import numpy as np
+
+    from torch_mppi.noise import counter_normal_planes
+
+    i = np.arange(5 * count, dtype=np.uint32)
+    bits = _lowbias32(_lowbias32(i) ^ np.uint32(key & 0xFFFFFFFF)) >> np.uint32(8)
+    u = (bits.astype(np.float64) * 2.0**-24 + 2.0**-25).reshape(5, count)
+    squared = -2.0 * np.log(u[0] * u[1])
+    r1, r2 = np.sqrt(squared * u[2]), np.sqrt(squared * (1.0 - u[2]))
+    expected = [r1 * np.cos(2 * np.pi * u[3]), r1 * np.sin(2 * np.pi * u[3]),
+                r2 * np.cos(2 * np.pi * u[4]), r2 * np.sin(2 * np.pi * u[4])]
+    key_t = torch.tensor(key, dtype=torch.int32)
+    got = [z for plane in counter_normal_planes(count, key_t, F64) for z in plane]
+    for g, e in zip(got, expected):
+        np.testing.assert_allclose(g.numpy(), e, rtol=0, atol=1e-12)
+    size = 2 * count - 1  # an odd size: the second plane's last element is cut
+    first, second = GaussianNoise(1, std=1.0, dtype=F64).standard_pair((size,), key_t)
+    np.testing.assert_allclose(first[:, 0].numpy(), np.concatenate((expected[0], expected[2]))[:size], rtol=0,
+                               atol=1e-12)
+    np.testing.assert_allclose(second[:, 0].numpy(), np.concatenate((expected[1], expected[3]))[:size], rtol=0,
+                               atol=1e-12)
+
+
+def test_the_four_sets_of_the_planes_are_independent_standard_normals():
+    from torch_mppi.noise import counter_normal_planes
+
+    n = 200_000
+    sets = [z for plane in counter_normal_planes(n, torch.tensor(-4321, dtype=torch.int32), F64) for z in plane]
+    ecdf = torch.arange(1, n + 1, dtype=F64) / n
+    for z in sets:
+        assert abs(float(z.mean())) < 0.01 and abs(float(z.std()) - 1.0) < 0.01
+        cdf = 0.5 * (1 + torch.erf(z.sort().values / 2**0.5))
+        assert float((cdf - ecdf).abs().max()) < 1.63 / n**0.5  # Kolmogorov-Smirnov at 1%
+    z = torch.stack(sets)
+    off_diagonal = ~torch.eye(4, dtype=torch.bool)
+    assert float(torch.corrcoef(z)[off_diagonal].abs().max()) < 0.01
+    assert float(torch.corrcoef(z**2)[off_diagonal].abs().max()) < 0.01  # not just uncorrelated
+    squared = (z**2).sum(0)  # chi-square with 4 degrees of freedom: mean 4, variance 8
+    assert float(squared.mean()) == pytest.approx(4.0, rel=0.01)
+    assert float(squared.var()) == pytest.approx(8.0, rel=0.03)
+
+
+@pytest.mark.parametrize("rng, dtype, colored", [("counter", F64, False), ("torch", F64, False),
+                                                 ("counter", torch.float32, False), ("counter", F64, True)],
+                         ids=["counter", "torch", "counter-float32", "colored"])
+def test_a_combined_pair_is_the_function_of_the_pair(rng, dtype, colored):
+    from torch_mppi.noise import ColoredNoise
+
+    noise = (ColoredNoise(2, std=1.5, beta=1.0, dtype=dtype, rng=rng) if colored
+             else GaussianNoise(2, std=1.5, dtype=dtype, rng=rng))
+    shape = (7, 3, 5)  # (N, batch, K)
+    drawn = noise.draw_pair(shape, torch.Generator().manual_seed(3))
+    first, second = noise.standard_pair(shape, drawn)
+    assert first.shape == second.shape == (*shape, 2)
+    combined = noise.combined_pair(shape, drawn, lambda n, z: n * torch.exp(0.5 * z))
+    assert torch.equal(combined, first * torch.exp(0.5 * second))

@@ -13,6 +13,8 @@ GPU. ``rng="torch"`` draws the normals with ``torch.randn`` instead (on a GPU fr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import torch
 from torch import Tensor
@@ -49,6 +51,11 @@ def hashed_indices(count: int, device: torch.device | str) -> Tensor:
     return found
 
 
+def _uniform24(bits: Tensor, dtype: torch.dtype) -> Tensor:
+    """The 24-bit uniforms in ``(0, 1)`` of hashed int32 ``bits``: their top 24 bits, ``(b + 1/2) / 2^24``."""
+    return ((bits >> 8) & 0xFFFFFF).to(dtype) * 2.0**-24 + 2.0**-25
+
+
 def counter_normal_pair(count: int, key: Tensor, dtype: torch.dtype) -> tuple[Tensor, Tensor]:
     """Two independent sets of ``count`` standard normals from the int32 ``key`` (0-d): Box-Muller's pair.
 
@@ -60,8 +67,7 @@ def counter_normal_pair(count: int, key: Tensor, dtype: torch.dtype) -> tuple[Te
     the compiled logarithm and cosine differ in the last bit, which would separate a float64 eager and compiled
     command by 1e-7).
     """
-    bits = (_hash32(hashed_indices(2 * count, key.device) ^ key) >> 8) & 0xFFFFFF
-    uniform = bits.to(dtype) * 2.0**-24 + 2.0**-25
+    uniform = _uniform24(_hash32(hashed_indices(2 * count, key.device) ^ key), dtype)
     radius = torch.sqrt(-2.0 * torch.log(uniform[:count]))
     sin, cos = sin_and_cos((2 * math.pi) * uniform[count:])
     return radius * cos, radius * sin
@@ -73,6 +79,29 @@ def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
     is ``r_i sin(a_i)``)."""
     first, second = counter_normal_pair((count + 1) // 2, key, dtype)
     return torch.cat((first, second))[:count]
+
+
+def counter_normal_planes(count: int, key: Tensor, dtype: torch.dtype) -> tuple[tuple[Tensor, Tensor], ...]:
+    """Four independent sets of ``count`` standard normals from the int32 ``key`` (0-d), as two planes
+    ``((x1, y1), (x2, y2))``: element ``i`` of the four is one 4-dimensional standard normal, made from five
+    uniforms with one logarithm (Box-Muller takes two for four normals).
+
+    The squared norm of a standard normal in four dimensions is chi-square with four degrees of freedom, twice a
+    sum of two unit exponentials: ``R^2 = -2 log(u1 u2)``. Independently of it, the share of ``R^2`` in the first
+    plane is uniform on ``(0, 1)`` (the two planes' squared norms are independent exponentials, and the share of
+    one in the sum of two is uniform): ``w = u3``, and within each plane the direction is uniform:
+    ``(x1, y1) = R sqrt(w) (cos a1, sin a1)``, ``(x2, y2) = R sqrt(1 - w) (cos a2, sin a2)``, ``a = 2 pi u4``
+    and ``2 pi u5``. The uniforms are those of :func:`counter_normal_pair`: ``u_j`` of element ``i`` from
+    ``hash(hash(j count + i) ^ key)``.
+    """
+    uniform = _uniform24(_hash32(hashed_indices(5 * count, key.device) ^ key), dtype).reshape(5, count)
+    squared = -2.0 * torch.log(uniform[0] * uniform[1])  # R^2
+    planes = []
+    for share, angle in ((uniform[2], uniform[3]), (1.0 - uniform[2], uniform[4])):
+        radius = torch.sqrt(squared * share)
+        sin, cos = sin_and_cos((2 * math.pi) * angle)
+        planes.append((radius * cos, radius * sin))
+    return tuple(planes)
 
 
 class GaussianNoise:
@@ -156,12 +185,29 @@ class GaussianNoise:
 
     def standard_pair(self, shape: tuple[int, ...], drawn: Tensor) -> tuple[Tensor, Tensor]:
         """Two independent sets of standard normals ``(*shape, m)`` from what :meth:`draw_pair` returned (with the
-        counter-based generator both halves of Box-Muller's pairs: the price of one set of uniforms per pair)."""
+        counter-based generator the planes of :func:`counter_normal_planes` for half as many elements: element
+        ``i`` of the first half of each set from the first plane, of the second half from the second)."""
         if self.rng == "counter":
-            count = math.prod(shape) * self.rank
-            first, second = counter_normal_pair(count, drawn, self.sigma.dtype)
-            return first.reshape(*shape, self.rank), second.reshape(*shape, self.rank)
+            return self._counter_pair(shape, drawn, lambda first, second: (first, second))
         return drawn[0], drawn[1]
+
+    def combined_pair(self, shape: tuple[int, ...], drawn: Tensor, combine: Callable[[Tensor, Tensor], Tensor]
+                      ) -> Tensor:
+        """``combine(first, second)`` of :meth:`standard_pair`'s two sets: an elementwise function of them,
+        ``(*shape, m)``. With the counter-based generator it is applied to each plane before the halves are
+        joined, so that a compiled command computes it in the loop that makes the normals and never stores them."""
+        if self.rng == "counter":
+            return self._counter_pair(shape, drawn, combine)
+        return combine(drawn[0], drawn[1])
+
+    def _counter_pair(self, shape: tuple[int, ...], drawn: Tensor, per_plane: Callable) -> Any:
+        """``per_plane(x, y)`` of each plane of :func:`counter_normal_planes`, the planes' results joined (a tensor
+        or each of a tuple's), ``(*shape, m)``."""
+        count = math.prod(shape) * self.rank
+        planes = [per_plane(x, y) for x, y in counter_normal_planes((count + 1) // 2, drawn, self.sigma.dtype)]
+        if isinstance(planes[0], tuple):
+            return tuple(torch.cat(halves)[:count].reshape(*shape, self.rank) for halves in zip(*planes))
+        return torch.cat(planes)[:count].reshape(*shape, self.rank)
 
     def scale(self, z: Tensor) -> Tensor:
         """``L z``: perturbations with covariance Sigma from standard normals ``(..., m)``."""
@@ -248,6 +294,10 @@ class ColoredNoise(GaussianNoise):
     def standard_pair(self, shape: tuple[int, ...], drawn: Tensor) -> tuple[Tensor, Tensor]:
         pair = super().standard_pair((2 * shape[0], *shape[1:]), drawn)  # (2N, ..., m) each
         return tuple(torch.einsum("nm,m...->n...", self.filter(shape[0]), white) for white in pair)
+
+    def combined_pair(self, shape: tuple[int, ...], drawn: Tensor, combine: Callable[[Tensor, Tensor], Tensor]
+                      ) -> Tensor:
+        return combine(*self.standard_pair(shape, drawn))  # (filtered first: the function is of coloured normals)
 
     def to(self, device: torch.device | str | None = None, dtype: torch.dtype | None = None) -> ColoredNoise:
         return ColoredNoise(self.nu, beta=self.beta, sigma=self.sigma.to(device=device, dtype=dtype), dtype=dtype,

@@ -6,9 +6,10 @@ of a standard normal ``n`` and a log-normal ``l = exp(s z - s^2)`` with ``z ~ N(
 heavier tails than the normal, so more samples explore far from the plan (for a diagonal Sigma each element of
 ``eps`` is a normal times its own log-normal). The log-normal's location ``-s^2`` makes ``E[l^2] = 1``, so the
 perturbations keep the noise's covariance Sigma (the choice of this implementation; the paper leaves both
-parameters free). ``n`` and ``z`` are the two halves of the noise's :meth:`~torch_mppi.noise.GaussianNoise.
-standard_pair` (with the counter-based generator, the cosine and sine of one Box-Muller pair). The update is
-MPPI's.
+parameters free). ``n`` and ``z`` are the noise's two independent sets of
+:meth:`~torch_mppi.noise.GaussianNoise.standard_pair`; the product is taken by
+:meth:`~torch_mppi.noise.GaussianNoise.combined_pair` (with the counter-based generator, in the loop that makes
+the normals: a compiled command never stores them). The update is MPPI's.
 """
 
 from __future__ import annotations
@@ -38,7 +39,9 @@ class LogMPPI(MPPI):
         return self.noise.draw_pair(self.noise_shape(batch_shape), self.generator)
 
     def perturb(self, state: PlanState, drawn: Tensor, scale: Tensor) -> Tensor:
-        normal, log_factor = self.noise.standard_pair(self.noise_shape(state.plan.shape[:-2]), drawn)  # (N, ..., K, m)
         s = self.lognormal_sigma
-        lognormal = torch.exp(s * log_factor - s * s)
-        return state.plan.unsqueeze(-3) + (self.noise.scale(normal * lognormal) * scale).movedim(0, -2)
+        eps = self.noise.scale(self.noise.combined_pair(  # (N, ..., K, m)
+            self.noise_shape(state.plan.shape[:-2]), drawn, lambda normal, z: normal * torch.exp(s * z - s * s)))
+        if self.noise_decay != 1.0:  # (as MPPI's perturbations: no product where every round's scale is 1)
+            eps = eps * scale
+        return state.plan.unsqueeze(-3) + eps.movedim(0, -2)
