@@ -15,7 +15,9 @@ temperature and the control-cost term, the same for both libraries: pytorch_mppi
 ``running_cost`` and ``terminal_state_cost``. Variants: this project eager and compiled
 (``MPPI(compile=True)``); pytorch_mppi eager and with its ``.compile()`` (torch.compile of its dynamics and
 running cost). Timings alternate between the variants, round after round, in one process; the table gives
-medians. Compile time is excluded from them and quoted separately.
+medians. Compile time is excluded from them and quoted separately. The process's allocator is set as the app
+sets it (``torch_mppi._process.keep_freed_memory``: the commands' buffers are not faulted in again on every
+call); ``--allocator default`` leaves glibc's adaptive thresholds.
 
 On a GPU (``--device cuda``) the "gpu" table times this project's command eager, compiled without a CUDA graph
 and compiled as one CUDA graph (``cuda_graph=True``, the default there), and pytorch_mppi's eager command on the
@@ -46,7 +48,7 @@ sys.path.insert(0, str(ROOT))
 if (ROOT / ".peer").is_dir():  # a side install: pip install --target .peer pytorch-mppi
     sys.path.insert(0, str(ROOT / ".peer"))
 
-from torch_mppi import MPPI, GaussianNoise, evaluate, mismatched, simulate, swingup_cost  # noqa: E402
+from torch_mppi import MPPI, GaussianNoise, _process, evaluate, mismatched, simulate, swingup_cost  # noqa: E402
 from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState  # noqa: E402
 from torch_mppi.integrators import get_integrator  # noqa: E402
 from torch_mppi.systems import Acrobot, CartPole, FunctionSystem  # noqa: E402
@@ -416,6 +418,8 @@ def main() -> None:
                         help="run this table alone (with --only costs: acrobot, K = 1024 and 4096, float32)")
     parser.add_argument("--family-samples", nargs="+", type=int, default=[4096], help="K of the controllers table")
     parser.add_argument("--out", type=Path, help="also write the tables (Markdown) here")
+    parser.add_argument("--allocator", default="app", choices=["app", "default"],
+                        help="app: keep freed memory, as the app does; default: glibc's adaptive thresholds")
     args = parser.parse_args()
     if args.device not in ("cpu", "cuda"):
         raise SystemExit(f"--device={args.device!r} is not accepted: cpu or cuda is")
@@ -433,9 +437,11 @@ def main() -> None:
     args.dtypes = [getattr(torch, d) for d in args.dtypes]
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
+    kept = args.allocator == "app" and _process.keep_freed_memory()
     pm = peer_module()
     intro = (f"torch {torch.__version__}, {args.threads} threads, {os.cpu_count()} CPUs; T = {args.horizon}, "
-             f"{args.integrator}; pytorch_mppi {peer_version() if pm else 'not installed'}")
+             f"{args.integrator}; pytorch_mppi {peer_version() if pm else 'not installed'}; allocator "
+             f"{'keeps freed memory' if kept else 'default'}")
     gpu_tables = "gpu" not in args.skip or "gpu_episodes" not in args.skip
     if gpu_tables:
         from experiments.bench_gpu import Budget, Device, gpu_episodes_table, gpu_table

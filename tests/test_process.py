@@ -1,9 +1,11 @@
 """torch_mppi/_process.py: the package loads without the cyclic collector, which a program that imports it gets
-back as it was (nothing frozen); only the app's own process freezes what it loaded."""
+back as it was (nothing frozen); only the app's own process freezes what it loaded; the kept memory is not
+faulted in again."""
 
 from __future__ import annotations
 
 import gc
+import platform
 import subprocess
 import sys
 
@@ -93,3 +95,33 @@ def test_a_refused_value_still_exits_with_its_own_status(tmp_path):
                            f"hydra.run.dir={tmp_path / 'run'}"], cwd=REPO, env=env(), capture_output=True,
                           text=True, timeout=300)  # fmt: skip
     assert done.returncode == 2 and "controller.num_samples=0" in done.stderr
+
+
+_FAULTS = """
+import resource, sys
+import torch
+from torch_mppi import _process
+torch.set_num_threads(1)  # (a parallel fill faults pages of its own, kept or not)
+if sys.argv[1] == "kept":
+    assert _process.keep_freed_memory()
+def faults():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(3):  # 64 MiB, a few times before counting (the heap grows to hold it)
+    torch.empty(16 << 20).fill_(1.0)
+before = faults()
+for _ in range(5):
+    torch.empty(16 << 20).fill_(1.0)
+print(faults() - before)
+"""
+
+
+@pytest.mark.cli
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's allocator only")
+def test_the_kept_memory_is_not_faulted_in_again():
+    def faults(mode: str) -> int:
+        done = subprocess.run([sys.executable, "-c", _FAULTS, mode], cwd=REPO, env=env(), capture_output=True,
+                              text=True, timeout=120, check=True)
+        return int(done.stdout.strip())
+
+    assert faults("default") > 5 * 16384 // 2  # glibc maps a buffer that large afresh each time: a fault per page
+    assert faults("kept") < 1000  # from the heap, which keeps what was freed

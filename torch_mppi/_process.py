@@ -1,5 +1,5 @@
-"""The app's process, its start and its end: imports without the cyclic garbage collector, and an exit that
-skips the interpreter's teardown once the run is complete.
+"""The app's process, its start and its end: imports without the cyclic garbage collector, an allocator that
+keeps the memory it frees, and an exit that skips the interpreter's teardown once the run is complete.
 
 **Imports.** Importing torch, Hydra, Rerun and the rest creates about a million objects and almost no garbage,
 yet the collector runs over and over while they load, each full collection walking everything loaded so far
@@ -18,6 +18,15 @@ its non-daemon threads, then calls every exit handler, Python's logging's among 
 that ends it is registered before any other (by this module, imported first) and so is called last; it
 flushes stdout and stderr and ends the process with status 0. A run that fails, is refused or is stopped by
 a signal exits as usual, with its own status.
+
+**Memory.** A compiled command allocates its intermediate buffers on every call and frees them at its end
+(1.6 MB each at K = 4096, T = 100). glibc's allocator adapts its thresholds as it goes, and with some sequences
+of sizes it hands freed memory back to the system and faults it in again, page by page, on the next command:
+smooth MPPI's command took 70-250 page faults per call in some processes and none in others, up to 1.4 times as
+long. :func:`keep_freed_memory` (called by the app's :func:`torch_mppi.run.run` and by ``experiments/bench.py``)
+fixes the thresholds instead (``mallopt``, as the environment variables ``MALLOC_MMAP_THRESHOLD_`` and
+``MALLOC_TRIM_THRESHOLD_`` would): buffers below 256 MiB come from the heap, and the heap keeps up to 1 GiB of
+freed memory. The process's resident memory then stays at its peak.
 """
 
 from __future__ import annotations
@@ -28,6 +37,7 @@ import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import cache
 
 APP_MODULE = "torch_mppi.run"
 APP_SCRIPT = "torch-mppi"
@@ -54,6 +64,27 @@ def without_collections() -> Iterator[None]:
             gc.freeze()
         if enabled:
             gc.enable()
+
+
+# glibc's mallopt parameters (malloc.h)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+
+
+@cache
+def keep_freed_memory(mmap_threshold: int = 1 << 28, trim_threshold: int = 1 << 30) -> bool:
+    """Serve allocations below ``mmap_threshold`` bytes from the heap and keep freed memory until more than
+    ``trim_threshold`` is free at the heap's top (glibc's ``mallopt``; see the module's docstring). For the whole
+    process, from now on; once per process. Returns whether it applied (False where the C library is not glibc)."""
+    import ctypes
+    import platform
+
+    if platform.libc_ver()[0] != "glibc":
+        return False
+    try:
+        mallopt = ctypes.CDLL("libc.so.6").mallopt
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, mmap_threshold)) and bool(mallopt(_M_TRIM_THRESHOLD, trim_threshold))
 
 
 _complete = [False]

@@ -97,7 +97,8 @@ def run(
     record_refusal: bool = True,
     progress_name: str | None = None,
 ) -> dict[str, Any]:
-    """Build, run one episode, and write its outputs into ``output_dir``; returns the metrics.
+    """Build, run one episode, and write its outputs into ``output_dir``; returns the metrics. The process's
+    allocator keeps the memory it frees from here on (:func:`torch_mppi._process.keep_freed_memory`).
 
     Args:
         cfg: a composed config (``conf/config.yaml`` and its groups).
@@ -117,6 +118,7 @@ def run(
     out.mkdir(parents=True, exist_ok=True)
     if cfg.threads is not None and cfg.threads >= 1:
         torch.set_num_threads(cfg.threads)
+    _process.keep_freed_memory()  # no page faults for the commands' buffers (torch_mppi._process)
     log.info("run folder %s, overrides: %s", out, " ".join(overrides) or "none")
     given = parse_overrides(overrides)
     metrics: dict[str, Any] = {
