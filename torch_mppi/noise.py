@@ -4,10 +4,12 @@ Sampling is split in two, so that the random numbers of a compiled command are t
 :meth:`GaussianNoise.draw` takes what is needed from a ``torch.Generator`` (eagerly) and
 :meth:`GaussianNoise.transform` turns it into perturbations with plain tensor operations (compilable).
 With ``rng="counter"`` (the default) the draw is one 32-bit key and the normals are computed from it by a
-counter-based generator (a 32-bit integer hash of each element's index, then Box-Muller): cheap, parallel,
-and identical in eager and compiled code. A controller draws its keys from a CPU generator on every device
-(the key reaches a GPU as the value of a fill, not a copy), so a seed gives the same normals on a CPU and a
-GPU. ``rng="torch"`` draws the normals with ``torch.randn`` instead (on a GPU from its own generator).
+counter-based generator (a 32-bit integer hash of each element's index, then Box-Muller; two independent
+sets at once, as log-MPPI draws them, from a four-dimensional construction with one logarithm per four
+normals, :func:`counter_normal_planes`): cheap, parallel, and identical in eager and compiled code. A
+controller draws its keys from a CPU generator on every device (the key reaches a GPU as the value of a fill,
+not a copy), so a seed gives the same normals on a CPU and a GPU. ``rng="torch"`` draws the normals with
+``torch.randn`` instead (on a GPU from its own generator).
 """
 
 from __future__ import annotations
