@@ -42,6 +42,21 @@ def test_fused_operator_compiles_to_the_polynomial():
         torch.testing.assert_close(got, want, rtol=0, atol=3e-7)
 
 
+@pytest.mark.compile
+def test_quarter_operator_compiles_to_the_polynomial_without_reduction():
+    from torch_mppi.fastmath import quarter_sin_and_cos
+
+    assert register_lowering()
+    x = angles(math.pi / 4)
+    x = x[x.abs() <= math.pi / 4]
+    with as_numbers():
+        graph = compile_graph(lambda t: quarter_sin_and_cos(t), [x])
+    assert max(worst_errors(graph, x)) < 1.3e-7
+    s, c = torch.ops.torch_mppi.quarter_sin_cos_v1(x)  # run as it is: torch's
+    assert torch.equal(s, torch.sin(x)) and torch.equal(c, torch.cos(x))
+    assert torch.equal(quarter_sin_and_cos(x.double())[0], x.double().sin())  # eagerly, float64: torch's
+
+
 def test_fused_operator_run_eagerly_is_torch_sin_and_cos():
     x = angles(10.0, 1000)
     s, c = torch.ops.torch_mppi.sin_cos_v1(x)

@@ -117,8 +117,9 @@ def test_the_two_halves_of_the_pairs_are_independent_standard_normals():
 
 @pytest.mark.parametrize("count, key", [(1, 0), (7, 12345), (4096, -7), (10001, 2**31 - 2)])
 def test_counter_planes_follow_their_documented_algorithm(count, key):
-    """Five uniforms per element (hash(hash(j count + i) ^ key)) -> R^2 = -2 log(u1 u2), its share w = u3 in the first
-    plane, the angles 2 pi u4 and 2 pi u5; standard_pair joins the planes' halves."""
+    """Five hashes per element (hash(hash(j count + i) ^ key)) -> R^2 = -2 log(u1 u2), its share w = u3 in the first
+    plane, each plane's direction from 24 bits (an angle in (0, pi/4), the octant); standard_pair joins the planes'
+    halves."""
     import numpy as np
 
     from torch_mppi.noise import counter_normal_planes
@@ -128,8 +129,14 @@ def test_counter_planes_follow_their_documented_algorithm(count, key):
     u = (bits.astype(np.float64) * 2.0**-24 + 2.0**-25).reshape(5, count)
     squared = -2.0 * np.log(u[0] * u[1])
     r1, r2 = np.sqrt(squared * u[2]), np.sqrt(squared * (1.0 - u[2]))
-    expected = [r1 * np.cos(2 * np.pi * u[3]), r1 * np.sin(2 * np.pi * u[3]),
-                r2 * np.cos(2 * np.pi * u[4]), r2 * np.sin(2 * np.pi * u[4])]
+    expected = []
+    for r, b in ((r1, bits[3 * count:4 * count]), (r2, bits[4 * count:])):  # b: the direction's 24 bits
+        t = (b >> np.uint32(3)).astype(np.float64) * (np.pi / 4 * 2.0**-21) + np.pi / 4 * 2.0**-22
+        swap = (b >> np.uint32(2)) & np.uint32(1)
+        x, y = np.where(swap == 1, np.sin(t), np.cos(t)), np.where(swap == 1, np.cos(t), np.sin(t))
+        sign_x = 1.0 - 2.0 * ((b >> np.uint32(1)) & np.uint32(1))
+        sign_y = 1.0 - 2.0 * (b & np.uint32(1))
+        expected += [r * sign_x * x, r * sign_y * y]
     key_t = torch.tensor(key, dtype=torch.int32)
     got = [z for plane in counter_normal_planes(count, key_t, F64) for z in plane]
     for g, e in zip(got, expected):

@@ -20,7 +20,9 @@ times as long to compile. Without the lowering (its internals moved) the operato
 Which code uses it is decided here, not by the code itself: while a graph is traced for compiling
 (:func:`as_numbers`), every ``torch.sin`` and ``torch.cos`` of a float32 CPU tensor is taken from the fused pair
 of that tensor (computed once per tensor, so a cost and the dynamics at the same state share it), and
-:func:`sin_and_cos` (the noise's Box-Muller transform) is the fused operator. Physics and costs call
+:func:`sin_and_cos` (the noise's Box-Muller transform) is the fused operator, and :func:`quarter_sin_and_cos`
+(the noise's four-dimensional construction, whose angles are drawn within an octant) the one without the range
+reduction, ``torch_mppi::quarter_sin_cos_v1``. Physics and costs call
 ``torch.sin`` and ``torch.cos`` and know nothing of this.
 """
 
@@ -56,9 +58,7 @@ def sin_cos_of(x: Any, k: Callable[[float], Any], round_: Callable, floor_: Call
     """
     n = round_(x * k(2 / math.pi))
     r = (x - n * k(_PIO2_A)) - n * k(_PIO2_B)
-    r2 = r * r
-    s = r + r * r2 * (k(_S[0]) + r2 * (k(_S[1]) + r2 * k(_S[2])))
-    c = k(1.0) + r2 * (k(-0.5) + r2 * (k(_C[0]) + r2 * (k(_C[1]) + r2 * k(_C[2]))))
+    s, c = quarter_sin_cos_of(r, k)
     half = floor_(n * k(0.5))
     odd = n - k(2.0) * half  # bit 0 of n: sine and cosine swap
     high = half - k(2.0) * floor_(half * k(0.5))  # bit 1 of n
@@ -68,8 +68,17 @@ def sin_cos_of(x: Any, k: Callable[[float], Any], round_: Callable, floor_: Call
     return sin_x, cos_x
 
 
+def quarter_sin_cos_of(r: Any, k: Callable[[float], Any]) -> tuple[Any, Any]:
+    """``(sin r, cos r)`` for ``|r| <= pi/4`` (no range reduction): the polynomials of :func:`sin_cos_of`."""
+    r2 = r * r
+    s = r + r * r2 * (k(_S[0]) + r2 * (k(_S[1]) + r2 * k(_S[2])))
+    c = k(1.0) + r2 * (k(-0.5) + r2 * (k(_C[0]) + r2 * (k(_C[1]) + r2 * k(_C[2]))))
+    return s, c
+
+
 def _define_operators() -> bool:
-    """Define ``torch_mppi::sin_cos_v1`` (``torch.library.custom_op``, torch >= 2.4).
+    """Define ``torch_mppi::sin_cos_v1`` and ``torch_mppi::quarter_sin_cos_v1`` (the same without the range
+    reduction, for ``|x| <= pi/4``) (``torch.library.custom_op``, torch >= 2.4).
 
     It is compiled through :func:`register_lowering`, and runs as ``torch.sin`` and ``torch.cos`` where it runs
     as it is. Rename the operator when its lowering changes: compiled graphs are cached by what they call.
@@ -79,8 +88,9 @@ def _define_operators() -> bool:
     if custom_op is None:  # pragma: no cover - torch < 2.4
         return False
     try:
-        sin_cos_op = custom_op("torch_mppi::sin_cos_v1", mutates_args=())(_torch_sin_cos)
-        sin_cos_op.register_fake(lambda x: (torch.empty_like(x), torch.empty_like(x)))
+        for name in ("sin_cos_v1", "quarter_sin_cos_v1"):
+            op = custom_op(f"torch_mppi::{name}", mutates_args=())(_torch_sin_cos)
+            op.register_fake(lambda x: (torch.empty_like(x), torch.empty_like(x)))
     except Exception:  # pragma: no cover - a torch whose library interface differs
         return False
     return True
@@ -103,7 +113,8 @@ def sin_cos(x: Tensor, fused: bool = False) -> tuple[Tensor, Tensor]:
 
 @functools.cache
 def register_lowering() -> bool:
-    """Teach TorchInductor to generate ``torch_mppi::sin_cos_v1`` as :func:`sin_cos_of` (once per process).
+    """Teach TorchInductor to generate ``torch_mppi::sin_cos_v1`` as :func:`sin_cos_of` and
+    ``torch_mppi::quarter_sin_cos_v1`` as :func:`quarter_sin_cos_of` (once per process).
 
     Returns whether it is registered; where TorchInductor's lowering interface is not what this expects, the
     operator stays calls of ``torch.sin`` and ``torch.cos``.
@@ -118,15 +129,13 @@ def register_lowering() -> bool:
         def k(value: float):
             return ops.constant(value, torch.float32)
 
-        def part(i: int):
-            return make_pointwise(lambda v: sin_cos_of(v, k, ops.round, ops.floor)[i])
+        def part(i: int, of: Callable):
+            return make_pointwise(lambda v: of(v)[i])
 
-        sin_part, cos_part = part(0), part(1)
-
-        @register(torch.ops.torch_mppi.sin_cos_v1.default, type_promotion_kind=None)
-        def _lower(x):
-            return sin_part(x), cos_part(x)
-
+        for op, of in ((torch.ops.torch_mppi.sin_cos_v1, lambda v: sin_cos_of(v, k, ops.round, ops.floor)),
+                       (torch.ops.torch_mppi.quarter_sin_cos_v1, lambda v: quarter_sin_cos_of(v, k))):
+            sin_part, cos_part = part(0, of), part(1, of)
+            register(op.default, type_promotion_kind=None)(lambda x, s=sin_part, c=cos_part: (s(x), c(x)))
         return True
     except Exception:  # pragma: no cover - another torch: the operator runs as torch.sin and torch.cos
         return False
@@ -160,6 +169,14 @@ def sin_and_cos(x: Tensor) -> tuple[Tensor, Tensor]:
     ``torch.cos``."""
     if _fast_math(x):
         return sin_cos(x, fused=True)
+    return torch.sin(x), torch.cos(x)
+
+
+def quarter_sin_and_cos(x: Tensor) -> tuple[Tensor, Tensor]:
+    """``(sin x, cos x)`` for ``|x| <= pi/4``: the fused polynomial without range reduction where
+    :func:`_fast_math` says so (``torch_mppi::quarter_sin_cos_v1``), else ``torch.sin`` and ``torch.cos``."""
+    if _fast_math(x):
+        return torch.ops.torch_mppi.quarter_sin_cos_v1(x)  # (_fast_math: the operators exist)
     return torch.sin(x), torch.cos(x)
 
 

@@ -22,7 +22,7 @@ import torch
 from torch import Tensor
 
 from torch_mppi._checks import one_of, positive_definite
-from torch_mppi.fastmath import sin_and_cos
+from torch_mppi.fastmath import quarter_sin_and_cos, sin_and_cos
 from torch_mppi.inductor import untraced
 
 _M1, _M2 = 0x7FEB352D, 0x846CA68B - (1 << 32)  # the multipliers of the "lowbias32" hash, as int32
@@ -83,25 +83,40 @@ def counter_normal(count: int, key: Tensor, dtype: torch.dtype) -> Tensor:
     return torch.cat((first, second))[:count]
 
 
+def counter_direction(bits: Tensor, dtype: torch.dtype) -> tuple[Tensor, Tensor]:
+    """``(cos a, sin a)`` of an angle ``a`` uniform on the circle, from the top 24 bits of hashed int32 ``bits``:
+    21 bits give ``t`` in ``(0, pi/4)`` (steps of ``pi/4 2^-21``, centred), the other three the octant (whether
+    cosine and sine swap, the sign of each), the circle's eight symmetries that map ``(0, pi/4)`` onto it. With
+    the angle already reduced, compiled float32 code evaluates the sine and cosine without the range reduction
+    (:func:`torch_mppi.fastmath.quarter_sin_and_cos`)."""
+    t = ((bits >> 11) & 0x1FFFFF).to(dtype) * (math.pi / 4 * 2.0**-21) + math.pi / 4 * 2.0**-22
+    sin, cos = quarter_sin_and_cos(t)
+    swap = (bits >> 10) & 1
+    x = torch.where(swap == 1, sin, cos)
+    y = torch.where(swap == 1, cos, sin)
+    return (x * (1 - 2 * ((bits >> 9) & 1)).to(dtype), y * (1 - 2 * ((bits >> 8) & 1)).to(dtype))
+
+
 def counter_normal_planes(count: int, key: Tensor, dtype: torch.dtype) -> tuple[tuple[Tensor, Tensor], ...]:
     """Four independent sets of ``count`` standard normals from the int32 ``key`` (0-d), as two planes
     ``((x1, y1), (x2, y2))``: element ``i`` of the four is one 4-dimensional standard normal, made from five
-    uniforms with one logarithm (Box-Muller takes two for four normals).
+    hashes with one logarithm (Box-Muller takes two for four normals).
 
     The squared norm of a standard normal in four dimensions is chi-square with four degrees of freedom, twice a
     sum of two unit exponentials: ``R^2 = -2 log(u1 u2)``. Independently of it, the share of ``R^2`` in the first
     plane is uniform on ``(0, 1)`` (the two planes' squared norms are independent exponentials, and the share of
     one in the sum of two is uniform): ``w = u3``, and within each plane the direction is uniform:
-    ``(x1, y1) = R sqrt(w) (cos a1, sin a1)``, ``(x2, y2) = R sqrt(1 - w) (cos a2, sin a2)``, ``a = 2 pi u4``
-    and ``2 pi u5``. The uniforms are those of :func:`counter_normal_pair`: ``u_j`` of element ``i`` from
-    ``hash(hash(j count + i) ^ key)``.
+    ``(x1, y1) = R sqrt(w) d1``, ``(x2, y2) = R sqrt(1 - w) d2``, ``d1, d2`` the :func:`counter_direction` of the
+    fourth and fifth hashes. The hashes are ``hash(hash(j count + i) ^ key)`` for ``j = 0..4`` and ``u_j`` their
+    24-bit uniforms, as in :func:`counter_normal_pair`.
     """
-    uniform = _uniform24(_hash32(hashed_indices(5 * count, key.device) ^ key), dtype).reshape(5, count)
+    bits = _hash32(hashed_indices(5 * count, key.device) ^ key).reshape(5, count)
+    uniform = _uniform24(bits[:3], dtype)
     squared = -2.0 * torch.log(uniform[0] * uniform[1])  # R^2
     planes = []
-    for share, angle in ((uniform[2], uniform[3]), (1.0 - uniform[2], uniform[4])):
+    for share, direction in ((uniform[2], bits[3]), (1.0 - uniform[2], bits[4])):
         radius = torch.sqrt(squared * share)
-        sin, cos = sin_and_cos((2 * math.pi) * angle)
+        cos, sin = counter_direction(direction, dtype)
         planes.append((radius * cos, radius * sin))
     return tuple(planes)
 

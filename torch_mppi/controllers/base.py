@@ -188,7 +188,7 @@ class SamplingController:
         self.step_dt = self.dt / self.substeps
         self.knot_to_step = self._interpolation_matrix()  # (N * substeps, N)
         self.shift_matrix = self._shift_matrix()  # (N, N + 1)
-        self.nominal_coefficients = self._sample_coefficients()
+        self.sample_kinds = self._sample_kinds()
         self.round_scales = [torch.tensor(self.noise_decay**i, dtype=model.dtype, device=model.device)
                              for i in range(self.iterations)]  # the noise's scale in each round
         self.compile_chunk = None if compile_chunk is None else _checks.at_least("compile_chunk", compile_chunk, 1)
@@ -263,17 +263,18 @@ class SamplingController:
         pos = torch.arange(self.horizon, dtype=torch.float64) + self.control_dt / self.dt
         return resampling_matrix(pos, self.horizon + 1).to(dtype=self.model.dtype, device=self.model.device)
 
-    def _sample_coefficients(self) -> tuple[Tensor, Tensor]:
-        """``(a, b)``, each ``(K,)``: sample ``k`` is ``a_k plan + b_k knots_k`` (1 and 0 except sample 0 with
-        ``keep_nominal``: the plan, and sample 1 with ``keep_zero``: zero). Reading them in compiled code costs
-        less than an index test."""
-        a = torch.zeros(self.num_samples, dtype=self.model.dtype, device=self.model.device)
-        b = torch.ones_like(a)
+    def _sample_kinds(self) -> Tensor:
+        """``(K,)``, what each sample is: 0 perturbed, 1 the current plan (sample 0 with ``keep_nominal``), 2 the
+        zero control (sample 1 with ``keep_zero``). Read in compiled code rather than an index test, and in the
+        samples' dtype (a mask of another dtype costs conversions in the vectorised loop); one tensor, where two
+        coefficients were one read too many for TorchInductor to keep the sampling and its clamped share in one
+        loop over the samples."""
+        kinds = torch.zeros(self.num_samples, dtype=self.model.dtype, device=self.model.device)
         if self.keep_nominal:
-            a[0], b[0] = 1.0, 0.0
+            kinds[0] = 1.0
         if self.keep_zero and self.num_samples > 1:
-            a[1], b[1] = 0.0, 0.0
-        return a, b
+            kinds[1] = 2.0
+        return kinds
 
     def init_state(self, batch_shape: tuple[int, ...] = ()) -> Any:
         """The state of a new episode: the plan ``u_init`` everywhere, ``(*batch, N, nu)``."""
@@ -345,8 +346,8 @@ class SamplingController:
         knots_t = k_inside(self.perturb(state, drawn, scale))  # (N, nu, ..., K), a view
         plan_t = k_inside(state.plan.unsqueeze(-3))  # (N, nu, ..., 1)
         if self.keep_nominal or self.keep_zero:
-            a, b = self.nominal_coefficients
-            wanted = plan_t * a + knots_t * b
+            kinds = self.sample_kinds
+            wanted = torch.where(kinds == 0, knots_t, torch.where(kinds == 1, plan_t, 0.0))
         else:
             wanted = knots_t
         shape = (1, self.model.nu) + (1,) * (wanted.ndim - 2)
