@@ -47,6 +47,20 @@ def test_predictive_sampling_keeps_the_lowest_cost_sample():
         assert float(info.ess) == 1.0 and float(ctrl.last_weights[best]) == 1.0
 
 
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=pytest.mark.compile)])
+@pytest.mark.parametrize("cls", [MPPI, LogMPPI, SmoothMPPI], ids=lambda c: c.__name__)
+def test_sample_zero_is_the_plan_and_sample_one_the_zero_control(cls, compiled):
+    model = CartPole(dtype=F64)
+    ctrl = cls(model, swingup_cost(model), GaussianNoise(1, std=10.0, dtype=F64), num_samples=32, horizon=5,
+               dt=0.05, compile=compiled)
+    ctrl.reset(plan=torch.linspace(-3.0, 3.0, 5, dtype=F64).reshape(5, 1))
+    ctrl.command(model.hanging())
+    s = ctrl.last_samples
+    torch.testing.assert_close(s.knots[0], s.plan, rtol=0, atol=0)
+    assert torch.equal(s.knots[1], torch.zeros_like(s.knots[1]))
+    assert bool((s.knots[2:] != s.plan).any(dim=(-2, -1)).all())  # every other sample perturbed
+
+
 def test_cem_converges_to_the_minimiser_of_a_bowl_and_its_std_shrinks():
     system, ctrl = bowl_controller(CEM, num_elites=20, alpha=0.7, min_std=1e-6, iterations=25, control_dt=0.1)
     u, info = ctrl.command(system.hanging())

@@ -22,8 +22,8 @@ a signal exits as usual, with its own status.
 **Memory.** A compiled command allocates its intermediate buffers on every call and frees them at its end
 (1.6 MB each at K = 4096, T = 100). glibc's allocator adapts its thresholds as it goes, and with some sequences
 of sizes it hands freed memory back to the system and faults it in again, page by page, on the next command:
-smooth MPPI's command took 70-250 page faults per call in some processes and none in others, up to 1.4 times as
-long. :func:`keep_freed_memory` (called by the app's :func:`torch_mppi.run.run` and by ``experiments/bench.py``)
+smooth MPPI's command (K = 4096) took 73-249 page faults per call in some processes, 0-13 once the thresholds
+were fixed. :func:`keep_freed_memory` (called by the app's :func:`torch_mppi.run.run` and by ``experiments/bench.py``)
 fixes the thresholds instead (``mallopt``, as the environment variables ``MALLOC_MMAP_THRESHOLD_`` and
 ``MALLOC_TRIM_THRESHOLD_`` would): buffers below 256 MiB come from the heap, and the heap keeps up to 1 GiB of
 freed memory. The process's resident memory then stays at its peak.

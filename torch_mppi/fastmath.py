@@ -22,8 +22,8 @@ Which code uses it is decided here, not by the code itself: while a graph is tra
 of that tensor (computed once per tensor, so a cost and the dynamics at the same state share it), and
 :func:`sin_and_cos` (the noise's Box-Muller transform) is the fused operator, and :func:`quarter_sin_and_cos`
 (the noise's four-dimensional construction, whose angles are drawn within an octant) the one without the range
-reduction, ``torch_mppi::quarter_sin_cos_v1``. Physics and costs call
-``torch.sin`` and ``torch.cos`` and know nothing of this.
+reduction, ``torch_mppi::quarter_sin_cos_v1``. Physics and costs call ``torch.sin`` and ``torch.cos`` and know
+nothing of this.
 """
 
 from __future__ import annotations
