@@ -320,9 +320,14 @@ class SamplingController:
         """What one round takes from the controller's generator, drawn eagerly (never compiled)."""
         return self.noise.draw(self.noise_shape(batch_shape), self.generator)
 
+    def unscaled_perturbations(self, drawn: Tensor, batch_shape: tuple[int, ...]) -> Tensor:
+        """``eps (N, ..., K, nu)`` from what :meth:`draw` returned: the noise's (a variant that perturbs with
+        another distribution overrides this and :meth:`draw`)."""
+        return self.noise.transform(self.noise_shape(batch_shape), drawn)
+
     def perturbations(self, drawn: Tensor, batch_shape: tuple[int, ...], scale: Tensor) -> Tensor:
-        """``scale * eps``, ``eps ~`` the noise, as ``(..., K, N, nu)`` (a view of ``(N, ..., K, nu)``)."""
-        eps = self.noise.transform(self.noise_shape(batch_shape), drawn)
+        """``scale * eps`` (:meth:`unscaled_perturbations`) as ``(..., K, N, nu)`` (a view of ``(N, ..., K, nu)``)."""
+        eps = self.unscaled_perturbations(drawn, batch_shape)
         if self.noise_decay != 1.0:  # (every round's scale is 1 otherwise: a product less per element)
             eps = eps * scale
         return eps.movedim(0, -2)

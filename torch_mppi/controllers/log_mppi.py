@@ -18,7 +18,6 @@ import torch
 from torch import Tensor
 
 from torch_mppi import _checks
-from torch_mppi.controllers.base import PlanState
 from torch_mppi.controllers.mppi import MPPI
 
 
@@ -38,10 +37,7 @@ class LogMPPI(MPPI):
     def draw(self, batch_shape: tuple[int, ...]) -> Tensor:
         return self.noise.draw_pair(self.noise_shape(batch_shape), self.generator)
 
-    def perturb(self, state: PlanState, drawn: Tensor, scale: Tensor) -> Tensor:
+    def unscaled_perturbations(self, drawn: Tensor, batch_shape: tuple[int, ...]) -> Tensor:
         s = self.lognormal_sigma
-        eps = self.noise.scale(self.noise.combined_pair(  # (N, ..., K, m)
-            self.noise_shape(state.plan.shape[:-2]), drawn, lambda normal, z: normal * torch.exp(s * z - s * s)))
-        if self.noise_decay != 1.0:  # (as MPPI's perturbations: no product where every round's scale is 1)
-            eps = eps * scale
-        return state.plan.unsqueeze(-3) + eps.movedim(0, -2)
+        return self.noise.scale(self.noise.combined_pair(  # (N, ..., K, m)
+            self.noise_shape(batch_shape), drawn, lambda normal, z: normal * torch.exp(s * z - s * s)))
