@@ -10,6 +10,7 @@ defaults:
   - controller: mppi
   - sim: default
   - model: exact              # exact (the system's own equations) | learned (a network fitted as it runs)
+  - plant: model              # model (the system's equations, RK4) | mujoco (MuJoCo's model of it: pip install mujoco)
   - risk: mean                # the risk over the models a sample is planned through (model.members > 1)
   - optional system_defaults: ${system}  # per-system values of other groups (noise std, episode length)
   - optional tuned: ${controller}_${system}  # a controller's tuned settings for the system (tuned/)

@@ -155,7 +155,7 @@ def test_cell_of_a_single_episode_job():
 
 
 @pytest.mark.parametrize("suite", ["swingup", "samples", "robustness", "robustness_noise", "sensitivity", "smoke",
-                                   "navigation", "race", "costmap", "gates"])
+                                   "navigation", "race", "costmap", "gates", "plants"])
 def test_every_suite_and_task_composes(suite):
     params = OmegaConf.load(REPO / "conf" / "benchmark" / f"{suite}.yaml").hydra.sweeper.params
     tasks, controllers = str(params["+task"]).split(","), str(params["controller"]).split(",")

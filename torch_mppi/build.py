@@ -83,7 +83,7 @@ class Built:
     """What a configuration becomes: the controller (with its model, cost and noise) and the plant to run."""
 
     model: ControlAffineSystem
-    plant: ControlAffineSystem
+    plant: Any  # a ControlAffineSystem (plant=model), or a simulator of one (plant=mujoco: MujocoPlant)
     cost: Cost
     noise: GaussianNoise
     controller: SamplingController
@@ -504,5 +504,41 @@ def build(cfg: DictConfig) -> Built:
     if learning is not None and not as_latency(sim["latency"], sim["compute_scale"]).zero:
         raise _error(f"sim.latency={cfg.sim.latency} is not accepted with model=learned: a step's transition would run "
                      "under two controls; sim.latency=0 is")
+    plant = build_plant(cfg, plant, learning)
     recording = build_recording(cfg)
     return Built(model, plant, cost, noise, controller, x0, sim, cfg.system.name, recording, success, learning)
+
+
+PLANTS = ("model", "mujoco")
+
+
+def build_plant(cfg: DictConfig, plant: ControlAffineSystem, learning: Any = None) -> Any:
+    """``plant.name=model``: ``plant`` (the system with ``sim.mismatch``) as it is; ``mujoco``: its MuJoCo twin
+    (:class:`torch_mppi.plants.mujoco.MujocoPlant`, one model per episode with the episode's masses)."""
+    node = cfg.get("plant")
+    if node is None or node.name == "model":
+        return plant
+    with keyed("plant", ("name",)):
+        _checks.one_of("name", node.name, PLANTS)
+    with keyed("plant", node.keys()):
+        _checks.positive("timestep", node.timestep)
+    from torch_mppi.plants import mujoco as twin
+
+    if node.integrator not in twin.INTEGRATORS:
+        raise _error(f"plant.integrator={node.integrator!r} is not accepted: {', '.join(twin.INTEGRATORS)} are")
+    if not twin.supports(plant):
+        raise _error(f"plant=mujoco is not accepted for system={cfg.system.name}: MuJoCo twins exist for cartpole, "
+                     "acrobot, two_link_arm and arm7_torque (a URDF's rigid-body system); plant=model is")
+    if learning is not None:
+        raise _error("plant=mujoco is not accepted with model=learned: the seed transitions come from the model's "
+                     "equations; plant=model is")
+    h = cfg.sim.dt / cfg.sim.substeps
+    if abs(round(h / node.timestep) * node.timestep - h) > 1e-9 * h or round(h / node.timestep) < 1:
+        raise _error(f"plant.timestep={node.timestep} is not accepted: sim.dt / sim.substeps = {h:g} s must be a "
+                     "whole number of MuJoCo steps")
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        raise _error("plant=mujoco needs the mujoco package, which is not installed: pip install "
+                     "'torch_mppi[mujoco]' (or mujoco), or plant=model") from None
+    return twin.MujocoPlant(plant, episodes=cfg.sim.episodes, timestep=node.timestep, integrator=node.integrator)

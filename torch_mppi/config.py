@@ -349,6 +349,19 @@ class ModelConfig:
 
 
 @dataclass
+class PlantConfig:
+    """What the closed loop steps (:func:`torch_mppi.build.build_plant`). ``name=model``: the system's own equations
+    with ``sim.mismatch``, integrated by RK4. ``name=mujoco``: MuJoCo's model of the same system with the same
+    perturbations (:mod:`torch_mppi.plants.mujoco`: the cart-pole, the acrobot, the two-link arm, a URDF's
+    rigid-body system), stepped at ``timestep`` (s; ``sim.dt / sim.substeps`` a whole number of them) by its
+    ``integrator`` (RK4 | Euler | implicitfast)."""
+
+    name: str = "model"  # model | mujoco
+    timestep: float = 0.001
+    integrator: str = "RK4"
+
+
+@dataclass
 class RiskConfig:
     """The risk over the members (:mod:`torch_mppi.risk`): ``mean``, ``worst``, ``var`` and ``cvar`` (``alpha``
     in (0, 1], the worst share of the members), ``exponential`` (``gamma != 0``, in the cost's inverse units)."""
@@ -369,6 +382,7 @@ class Config:
     sim: Any = MISSING
     model: Any = MISSING
     risk: Any = MISSING
+    plant: Any = MISSING
     device: str = "cpu"
     dtype: str = "float32"
     threads: int | None = None
@@ -447,6 +461,7 @@ def register() -> None:
     cs.store(group="schema/sim", name="sim", node=SimConfig)
     cs.store(group="schema/model", name="model", node=ModelConfig)
     cs.store(group="schema/risk", name="risk", node=RiskConfig)
+    cs.store(group="schema/plant", name="plant", node=PlantConfig)
 
 
 register()

@@ -3,7 +3,9 @@
 The plant is the true system with the report's perturbations: additive Gaussian noise on the applied control
 (eq. 3.1, standard deviation ``control_noise_std``), physical parameters that differ from the controller's
 model (:func:`mismatched`), and optional process noise; it is integrated with RK4 at the control period
-(``substeps`` finer steps allowed). A leading batch dimension of the initial state runs E episodes together.
+(``substeps`` finer steps allowed), or stepped by an independent simulator (a plant with a ``step(x, u, dt)``
+and the ``system`` it stands for: :class:`torch_mppi.plants.mujoco.MujocoPlant`). A leading batch dimension of
+the initial state runs E episodes together.
 By default the simulated clock stops while a command is computed; with a ``latency`` it does not: the plant goes
 on under the control it holds until the command takes effect (:mod:`torch_mppi.latency`).
 """
@@ -179,6 +181,22 @@ def _plant_step(plant: ControlAffineSystem, cost: Cost, substeps: int, h: float)
     return step
 
 
+def _simulator_step(plant, cost: Cost, substeps: int, h: float) -> Callable[..., tuple[Tensor, ...]]:
+    """:func:`_plant_step` of a plant that steps itself (``plant.step(x, u, h)``, ``substeps`` times a period)."""
+    vel = torch.tensor(list(plant.system.velocity_index), dtype=torch.int64, device=plant.system.device)
+
+    def step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        x_next = x
+        each = u_plant.ndim > x.ndim
+        for i in range(substeps):
+            x_next = plant.step(x_next, u_plant[i] if each else u_plant, h)
+        if w.numel():
+            x_next = x_next.index_add(-1, vel, w)
+        return x_next, cost.running(x_next, u), torch.isfinite(x_next).all()
+
+    return step
+
+
 _compiled_steps: list[tuple[ControlAffineSystem, Cost, int, float, CompiledFunction]] = []
 
 
@@ -219,7 +237,8 @@ def simulate(
 
     Args:
         controller: plans with its own model; ``controller.control_dt`` is the default period.
-        plant: the true system; its parameters may carry the episode batch shape.
+        plant: the true system; its parameters may carry the episode batch shape. Or a simulator of it: an
+            object with ``step(x, u, dt) -> x_next`` and ``system``, the system it simulates (never compiled).
         x0: initial state ``(..., nx)``.
         control_noise_std: std of the Gaussian noise added to every applied control (the report's eq. 3.1).
         process_noise_std: a Wiener process on the velocities, increments ``N(0, std^2 dt)`` per step.
@@ -253,6 +272,9 @@ def simulate(
     _checks.nonnegative("control_noise_std", control_noise_std)
     _checks.nonnegative("process_noise_std", process_noise_std)
     _checks.at_least("substeps", substeps, 1)
+    simulator = None if isinstance(plant, ControlAffineSystem) else plant
+    if simulator is not None:
+        plant = simulator.system
     _checks.finite("x0", _checks.last_dim("x0", x0, plant.nx))
     steps = int(round(duration / dt))
     if steps < 1:
@@ -277,10 +299,15 @@ def simulate(
     wiener = None
     if process_noise_std > 0 and vel:
         wiener = WienerProcess(process_noise_std**2, n=len(vel), dtype=x.dtype, device=x.device)
-    plant_step = _plant_step(plant, controller.cost, substeps, h)
+    if simulator is None:
+        plant_step = _plant_step(plant, controller.cost, substeps, h)
+    else:
+        plant_step = _simulator_step(simulator, controller.cost, substeps, h)
     if compile is None:
         compile = bool(getattr(controller, "compiled", False))
-    compiled_step = _compiled_plant_step(plant, controller.cost, substeps, h) if compile else None
+    compiled_step = None
+    if compile and simulator is None:  # (a simulator's steps are its own)
+        compiled_step = _compiled_plant_step(plant, controller.cost, substeps, h)
     delayed = None
     if not lag.zero:  # (no latency: the loop as it always was)
         initial = x.new_zeros((*x.shape[:-1], controller.model.nu))
