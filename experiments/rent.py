@@ -9,10 +9,12 @@ and ``fast_exit``) and for nothing switched off, in alternating order, each roun
 - **bench**: the benchmark's acrobot command (float32, T = 100, Euler, K = 4096, two threads, as
   ``experiments/ab_versions.py``), compiled, 300 commands timed after the first (``experiments/ab_torch.py``'s
   child); the 25th percentile;
-- **app**: ``python -m torch_mppi.run system=acrobot progress=false`` warm: its wall time, after one run of the
-  same configuration that filled its compile cache (``experiments/startup.py``'s measurement).
+- **app, cold**: ``python -m torch_mppi.run system=acrobot progress=false``'s wall time with empty caches
+  (TorchInductor's and the compile cache: a fresh folder for each round and piece), the first run of a
+  configuration (``experiments/startup.py``'s measurement);
+- **app, warm**: the same command again on the caches the cold run filled.
 
-Printed: per piece, the two times as ratios to nothing switched off (above 1: the piece earns that much).
+Printed: per piece, the three times as ratios to nothing switched off (above 1: the piece earns that much).
 """
 
 from __future__ import annotations
@@ -54,28 +56,31 @@ def main() -> None:
     parser.add_argument("--pieces", nargs="+", default=PIECES, choices=PIECES)
     args = parser.parse_args()
     cases = ["", *args.pieces]
-    found: dict[str, dict[str, list[float]]] = {c: {"bench": [], "app": []} for c in cases}
+    kinds = ("bench", "cold", "warm")
+    found: dict[str, dict[str, list[float]]] = {c: {k: [] for k in kinds} for c in cases}
     with tempfile.TemporaryDirectory(prefix="rent-") as tmp:
         for r in range(args.rounds):
             for case in cases:
+                name = case or "none"
                 env = {**os.environ, "TORCH_MPPI_OFF": case, "TORCH_MPPI_CACHE_DIR": str(Path(tmp) / "cache"),
                        "TORCHINDUCTOR_CACHE_DIR": str(Path(tmp) / "inductor")}
                 found[case]["bench"].append(bench(env, args.samples))
-                name = case or "none"
-                if r == 0:  # the configuration's compile cache filled (the warm runs are timed)
-                    run_once([], env, Path(tmp) / f"fill-{name}")
-                found[case]["app"].append(run_once([], env, Path(tmp) / f"run{r}-{name}")["wall"])
+                fresh = {**env, "TORCH_MPPI_CACHE_DIR": str(Path(tmp) / f"cache-{r}-{name}"),
+                         "TORCHINDUCTOR_CACHE_DIR": str(Path(tmp) / f"inductor-{r}-{name}")}
+                found[case]["cold"].append(run_once([], fresh, Path(tmp) / f"cold{r}-{name}")["wall"])
+                found[case]["warm"].append(run_once([], fresh, Path(tmp) / f"warm{r}-{name}")["wall"])
                 print(f"[{r + 1}/{args.rounds}] off={name:40s} bench {found[case]['bench'][-1]:.3f} ms  "
-                      f"app {found[case]['app'][-1]:.2f} s", flush=True)
+                      f"app cold {found[case]['cold'][-1]:.2f} s  warm {found[case]['warm'][-1]:.2f} s", flush=True)
     base = {k: statistics.median(v) for k, v in found[""].items()}
     print()
     print(f"K = {args.samples}; medians of {args.rounds} rounds; torch {__import__('torch').__version__}")
     print()
-    print("| switched off | bench command, ms | ratio | default app command (warm), s | ratio |")
-    print("|---|---|---|---|---|")
+    print("| switched off | bench command, ms | ratio | app, cold, s | ratio | app, warm, s | ratio |")
+    print("|---|---|---|---|---|---|---|")
     for case in cases:
-        b, a = statistics.median(found[case]["bench"]), statistics.median(found[case]["app"])
-        print(f"| {case or 'nothing'} | {b:.3f} | {b / base['bench']:.2f} | {a:.2f} | {a / base['app']:.2f} |")
+        m = {k: statistics.median(found[case][k]) for k in kinds}
+        print(f"| {case or 'nothing'} | {m['bench']:.3f} | {m['bench'] / base['bench']:.2f} | {m['cold']:.1f} | "
+              f"{m['cold'] / base['cold']:.2f} | {m['warm']:.2f} | {m['warm'] / base['warm']:.2f} |")
 
 
 if __name__ == "__main__":

@@ -21,14 +21,14 @@ from hydra_util import compose_cfg, env, run_app_calls
 from omegaconf.errors import OmegaConfBaseException
 
 from torch_mppi.build import ConfigError, build
-from torch_mppi.controllers import MPPI
+from torch_mppi.controllers import CEM, MPPI
 from torch_mppi.costs import ControlQuadratic, QuadraticState, swingup_cost
 from torch_mppi.integrators import get_integrator
 from torch_mppi.noise import GaussianNoise, WienerProcess
 from torch_mppi.recording import Recorder
 from torch_mppi.rollout import rollout
 from torch_mppi.sim import mismatched, simulate
-from torch_mppi.systems import Acrobot, CartPole, Pendulum
+from torch_mppi.systems import Acrobot, CartPole, Pendulum, TwoLinkArm
 
 TINY = ["controller.num_samples=8", "sim.duration=0.05", "progress=false"]
 nan, inf = math.nan, math.inf
@@ -272,6 +272,8 @@ API = [
     (lambda: _mppi(noise=GaussianNoise(2, std=1.0)), "nu=2"),  # noise of the wrong size
     (lambda: _mppi(u_min=5.0, u_max=1.0), "u_min="),
     (lambda: _mppi(u_max=inf), "u_max="),
+    (lambda: CEM(TwoLinkArm(), swingup_cost(TwoLinkArm()), GaussianNoise(2, factor=torch.ones(2, 1))),
+     "noise factor of shape (2, 1) is not accepted with CEM"),  # fewer normals than controls
     # state of the wrong size, dtype or type
     (lambda: _command(torch.zeros(3)), "x has shape (3,)"),
     (lambda: _command(torch.zeros(4, dtype=torch.float64)), "x has dtype torch.float64"),  # model is float32

@@ -7,6 +7,9 @@ Sample knots around the mean with a per-knot standard deviation, take the ``num_
 
 The standard deviation is part of the state: it is carried from one command to the next (shifted with the
 plan, the noise's std entering at the end) and, compiled, is an input and output of the command's graphs.
+The sampling distribution is a diagonal Gaussian per knot: of a noise with correlations (a full ``sigma``, a
+square ``factor``) CEM takes the marginal std ``sqrt(diag Sigma)`` to start from, and the time correlation of
+coloured noise; a low-rank ``factor`` (fewer normals than controls) is refused.
 """
 
 from __future__ import annotations
@@ -35,7 +38,8 @@ class CEM(SamplingController):
         num_elites: the elites per command (default: ``elite_fraction * K``, at least 1).
         elite_fraction: the elites' share of K when ``num_elites`` is not given, in (0, 1].
         alpha: smoothing of the mean and std updates, in (0, 1] (1: the elites' values themselves).
-        min_std: the floor of the standard deviation (>= 0); the initial one is the noise's std.
+        min_std: the floor of the standard deviation (>= 0); the initial one is the noise's std
+            (``sqrt(diag Sigma)``: the noise's correlations between controls are not CEM's).
         **kwargs: the arguments of :class:`SamplingController`.
     """
 
@@ -48,6 +52,10 @@ class CEM(SamplingController):
         self.alpha = _checks.unit_fraction("alpha", alpha)
         self.min_std = _checks.nonnegative("min_std", min_std)
         super().__init__(*args, **kwargs)
+        if self.noise.rank != self.model.nu:
+            raise ValueError(f"noise factor of shape ({self.model.nu}, {self.noise.rank}) is not accepted with CEM: it "
+                             "samples each control with its own std (a diagonal Gaussian per knot), so the noise needs "
+                             f"{self.model.nu} normals per knot; give std (with scale), sigma, or a square factor")
         k = self.num_samples
         if num_elites is None:
             num_elites = max(1, int(round(self.elite_fraction * k)))
