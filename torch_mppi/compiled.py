@@ -103,7 +103,10 @@ class CompiledFunction:
                     found = self.graphs[key] = compile_cache.lookup_or_compile(
                         self.capture, "function", list(args),
                         lambda captured: compile_graph(self.fn, list(args), self.numbers, captured), self.numbers)
+                    graph, bound = found
+                    out = graph(*bound, *args)  # (a graph's first call loads what it loads lazily: compiling's)
                     self.compile_seconds += time.perf_counter() - start
+                    return out
                 graph, bound = found
                 return graph(*bound, *args)
             except Exception as exc:  # noqa: BLE001 - any failure to compile or run compiled code
@@ -216,7 +219,10 @@ class CompiledEngine:
             found = self._graphs[name] = compile_cache.lookup_or_compile(
                 self.capture, name, inputs, lambda captured: compile_graph(fn, inputs, captured=captured),
                 traced=self._traced, restore=self._restore)
+            graph, bound = found
+            out = graph(*bound, *inputs)  # (a graph's first call loads what it loads lazily: counted as compiling)
             self.compile_seconds += time.perf_counter() - start
+            return out
         graph, bound = found
         return graph(*bound, *inputs)
 
