@@ -150,6 +150,15 @@ def test_a_sweep_without_a_controller_and_task_gets_no_benchmark(tmp_path):
     assert report(sweep)["benchmark"] == [] and not (sweep / "benchmark.md").exists()
 
 
+def test_cell_of_an_arms_reach():
+    row = {"status": "ok", "episodes": 20, "successes": 19, "success": 0.95, "success_ci95": [0.76, 0.99],
+           "success_tip": None, "successes_tip": None, "reach_time": 1.18, "reach_time_ci95": [1.1, 2.0],
+           "collision_episodes": 0}
+    assert cell(row) == "success 19/20 [0.76-0.99] · reach 1.18 [1.10-2.00] s · collisions in 0/20"
+    assert cell(row, "_tip") == "-"  # the tip-height rule is not an arm's
+    assert "An arm's reach succeeds within its cost's tolerance" in legend([row])
+
+
 def test_cell_of_a_single_episode_job():
     assert cell({"status": "ok", "success": True, "swingup_time": 3.0}) == "success 1/1 · swing-up 3.00 s"
 

@@ -50,23 +50,29 @@ def episode_counts(row: dict[str, Any], rule: str = "") -> tuple[int, int]:
     return int(k), int(n)
 
 
-#: a vehicle task's entries in a cell: its time (median over the successful episodes), and the episodes with a
-#: collision (navigation), off the track (race, costmap track) or that touched a gate's frame (gates): (time, its
-#: word, the episodes' count, its words in the cell, what the count is)
-VEHICLE_ENTRIES = (("arrival_time", "arrival", "collision_episodes", "collisions in", "the episodes with a collision"),
+#: a vehicle's or an arm's task's entries in a cell: its time (median over the successful episodes), and the
+#: episodes with a collision (an arm's reach, navigation), off the track (race, costmap track) or that touched a
+#: gate's frame (gates): (time, its word, the episodes' count, its words in the cell, what the count is); a job's
+#: entry is the first whose count and time it has, else the first whose count it has (:func:`entry_of`)
+VEHICLE_ENTRIES = (("reach_time", "reach", "collision_episodes", "collisions in", "the episodes with a collision"),
+                   ("arrival_time", "arrival", "collision_episodes", "collisions in", "the episodes with a collision"),
                    ("lap_time", "lap", "violation_episodes", "off the track in", "the episodes that left the track"),
                    ("finish_time", "finish", "frame_episodes", "a frame touched in",
                     "the episodes that touched a gate's frame"))
 SWINGUP = ("swingup_time", "swing-up")
 
 
+def entry_of(row: dict[str, Any]) -> tuple[str, ...] | None:
+    """The entry of :data:`VEHICLE_ENTRIES` a finished job's cell follows (None: a swing-up)."""
+    counted = [e for e in VEHICLE_ENTRIES if row.get(e[2]) is not None]
+    return next((e for e in counted if row.get(e[0]) is not None), counted[0] if counted else None)
+
+
 def time_of(row: dict[str, Any]) -> tuple[str, str]:
-    """The time a finished job's cell holds, ``(metric, word)``: a vehicle task's (the entry of
-    :data:`VEHICLE_ENTRIES` whose count of episodes the job has), else the swing-up time."""
-    for key, label, hits, *_ in VEHICLE_ENTRIES:
-        if row.get(hits) is not None:
-            return key, label
-    return SWINGUP
+    """The time a finished job's cell holds, ``(metric, word)``: a vehicle's or an arm's task's
+    (:func:`entry_of`), else the swing-up time."""
+    entry = entry_of(row)
+    return SWINGUP if entry is None else (entry[0], entry[1])
 
 
 def cell(row: dict[str, Any] | None, rule: str = "") -> str:
@@ -77,14 +83,17 @@ def cell(row: dict[str, Any] | None, rule: str = "") -> str:
         return "missing"
     if row["status"] != "ok":
         return str(row["status"])
+    if rule and row.get("success" + rule) is None and row.get("successes" + rule) is None:
+        return "-"  # (a task the rule is not for: an arm's reach has no tip-height rule)
     k, n = episode_counts(row, rule)
     text = f"success {k}/{n}" + _interval(*(row.get(f"success{rule}_ci95") or (None, None)), 2)
-    for key, label, hits, what, _ in VEHICLE_ENTRIES:  # a vehicle's task: its time and its collisions or exits
-        if row.get(hits) is not None:
-            t = row.get(key)
-            if k and t is not None and math.isfinite(t):
-                text += f" · {label} {t:.2f}" + _interval(*(row.get(f"{key}_ci95") or (None, None)), 2) + " s"
-            return text + f" · {what} {row[hits]}/{n}"
+    entry = entry_of(row)
+    if entry is not None:  # a vehicle's or an arm's task: its time and its collisions or exits
+        key, label, hits, what, _ = entry
+        t = row.get(key)
+        if k and t is not None and math.isfinite(t):
+            text += f" · {label} {t:.2f}" + _interval(*(row.get(f"{key}_ci95") or (None, None)), 2) + " s"
+        return text + f" · {what} {row[hits]}/{n}"
     t = row.get("swingup_time" + rule)
     if k and t is not None:
         ci = row.get(f"swingup_time{rule}_ci95") or (None, None)
@@ -179,9 +188,11 @@ def legend(rows: list[dict[str, Any]]) -> str:
     whose = " (the task's)" if len(words) > 1 else ""
     text = (f"Each cell: success k/n [Wilson 95% interval] · median {times} time{whose} [bootstrap 95% interval over "
             "the successful episodes] s")
-    counts = [f"{what} k/n: {meaning}" for _, _, hits, what, meaning in VEHICLE_ENTRIES
-              if any(row.get(hits) is not None for row in done)]  # fmt: skip
-    return text + "".join(f" · {c}" for c in counts) + "." + rule(rows)
+    counts = list(dict.fromkeys(f"{what} k/n: {meaning}" for _, _, hits, what, meaning in VEHICLE_ENTRIES
+                                if any(row.get(hits) is not None for row in done)))  # fmt: skip
+    reach = (" An arm's reach succeeds within its cost's tolerance of the target over the whole last second, "
+             "without a contact." if any(row.get("reach_time") is not None for row in done) else "")
+    return text + "".join(f" · {c}" for c in counts) + "." + rule(rows) + reach
 
 
 def write_markdown(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, list[str]], out: Path) -> Path:

@@ -40,7 +40,7 @@ DETAILS = ("episodes", "successes", "success_ci95", "swingup_time_ci95", "succes
            "swingup_time_tip_ci95", "angle_tol", "velocity_tol", "per_episode", "compile_seconds",
            "arrival_time", "arrival_time_ci95", "collision_episodes", "lap_time", "lap_time_ci95",
            "violation_episodes", "finish_time", "finish_time_ci95",
-           "frame_episodes")  # (a vehicle task's: benchmark.VEHICLE_ENTRIES)
+           "frame_episodes", "reach_time", "reach_time_ci95")  # (a vehicle's or an arm's: benchmark.VEHICLE_ENTRIES)
 MAX_CATEGORIES = 8  # a numeric key with more distinct values than this is plotted in BINS bins of its values
 BINS = 6
 
