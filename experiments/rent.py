@@ -4,8 +4,8 @@
     python experiments/rent.py --compile-only [--rounds 3]   # the command's compile time, each piece off
 
 Each piece (``TORCH_MPPI_OFF=NAME``, see :mod:`torch_mppi._process`: the private TorchInductor hooks of
-``torch_mppi.inductor.TESTED_ON``, the compile cache among them, and the app's start-up measures ``gc_pause``
-and ``allocator``) is switched off alone, against nothing switched off:
+``torch_mppi.inductor.TESTED_ON``, the compile cache among them, and the app's start-up measures ``gc_pause``,
+``allocator`` and ``fast_exit``) is switched off alone, against nothing switched off:
 
 - **command**: the benchmark's acrobot command (float32, T = 100, Euler, K = 4096, two threads, as
   ``experiments/ab_versions.py``), compiled. In one process (the compile cache off), one controller per piece,
@@ -41,8 +41,8 @@ from startup import run_once  # noqa: E402
 
 from torch_mppi.inductor import TESTED_ON  # noqa: E402
 
-PIECES = [*TESTED_ON, "gc_pause", "allocator"]
-NOT_IN_A_COMMAND = ("gc_pause", "allocator", "compile_cache")  # (the allocator: own processes; the cache: off)
+PIECES = [*TESTED_ON, "gc_pause", "allocator", "fast_exit"]
+NOT_IN_A_COMMAND = ("gc_pause", "fast_exit", "allocator", "compile_cache")  # (allocator: own processes; cache: off)
 
 
 def compile_child(cases: list[str], samples: int, rounds: int, threads: int) -> None:
@@ -145,7 +145,7 @@ def main() -> None:
         return
     cases = ["", *args.pieces]
     if args.compile_only:  # TorchInductor's caches off: every compile is whole
-        in_compile = ["", *(p for p in args.pieces if p not in ("gc_pause", "allocator"))]
+        in_compile = ["", *(p for p in args.pieces if p not in ("gc_pause", "fast_exit", "allocator"))]
         env = {**os.environ, "TORCH_MPPI_CACHE_DIR": "off", "TORCHINDUCTOR_FORCE_DISABLE_CACHES": "1"}
         env.pop("TORCH_MPPI_OFF", None)
         command = [sys.executable, __file__, "--compile-child", "--samples", str(args.samples), "--rounds",

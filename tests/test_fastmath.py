@@ -77,6 +77,15 @@ def test_torch_sin_and_cos_are_the_fused_pair_only_in_float32_cpu_code_traced_fo
         torch.testing.assert_close(got.double(), want, rtol=0, atol=3e-7)
 
 
+@pytest.mark.compile
+def test_dtype_rules_patch_is_undone_after_compiling():
+    from torch._inductor.dtype_propagation import DtypePropagationOpsHandler
+
+    before = DtypePropagationOpsHandler.__dict__["__init__"]
+    compile_graph(lambda t: (t * 2.0 + 1.0,), [torch.ones(8)])
+    assert DtypePropagationOpsHandler.__dict__["__init__"] is before
+
+
 @pytest.mark.cli
 def test_without_custom_operators_the_fused_forms_are_the_torch_functions():
     """torch < 2.4 has no ``torch.library.custom_op``: importing still works and ``fused=True`` is torch's."""
