@@ -45,14 +45,26 @@ PIECES = [*TESTED_ON, "gc_pause", "allocator", "fast_exit"]
 NOT_IN_A_COMMAND = ("gc_pause", "fast_exit", "allocator", "compile_cache")  # (allocator: own processes; cache: off)
 
 
+def benchmark_command(samples: int):
+    """The benchmark's acrobot MPPI command (as ``experiments/ab_torch.py``'s), compiled, and its state."""
+    import torch
+
+    import torch_mppi as tm
+    from torch_mppi.systems import Acrobot
+
+    model = Acrobot(dtype=torch.float32)
+    ctrl = tm.MPPI(model, tm.swingup_cost(model), tm.GaussianNoise(1, std=3.0, dtype=torch.float32),
+                   num_samples=samples, horizon=100, dt=0.01, integrator="euler", lambda_=1.0,
+                   temperature="absolute", information_cost=True, keep_nominal=False, keep_zero=True, compile=True)
+    return ctrl, model.hanging() + 0.1
+
+
 def compile_child(cases: list[str], samples: int, rounds: int, threads: int) -> None:
     """The benchmark's command compiled afresh for each case in turn (TorchInductor's caches off), ``rounds``
     times; one JSON line of the compile times (s)."""
     import torch
 
-    import torch_mppi as tm
     from torch_mppi import compile_cache
-    from torch_mppi.systems import Acrobot
 
     torch.set_num_threads(threads)
     base_off = os.environ.get("TORCH_MPPI_OFF", "")
@@ -61,12 +73,8 @@ def compile_child(cases: list[str], samples: int, rounds: int, threads: int) -> 
         for case in cases:
             compile_cache._memory.clear()  # (the graphs kept in memory for controllers built alike: none)
             os.environ["TORCH_MPPI_OFF"] = ",".join(p for p in (base_off, case) if p)
-            model = Acrobot(dtype=torch.float32)
-            ctrl = tm.MPPI(model, tm.swingup_cost(model), tm.GaussianNoise(1, std=3.0, dtype=torch.float32),
-                           num_samples=samples, horizon=100, dt=0.01, integrator="euler", lambda_=1.0,
-                           temperature="absolute", information_cost=True, keep_nominal=False, keep_zero=True,
-                           compile=True)
-            ctrl.command(model.hanging() + 0.1)
+            ctrl, x = benchmark_command(samples)
+            ctrl.command(x)
             times[case].append(ctrl.compile_seconds)
     os.environ["TORCH_MPPI_OFF"] = base_off
     print(json.dumps(times))
@@ -76,9 +84,7 @@ def child(cases: list[str], samples: int, commands: int, rounds: int, threads: i
     """One controller per case compiled with that piece off, timed in turns; one JSON line of the times (ms)."""
     import torch
 
-    import torch_mppi as tm
     from torch_mppi._process import keep_freed_memory
-    from torch_mppi.systems import Acrobot
 
     keep_freed_memory()  # (as the app and bench.py; nothing unless TORCH_MPPI_OFF has no "allocator")
     torch.set_num_threads(threads)
@@ -86,12 +92,7 @@ def child(cases: list[str], samples: int, commands: int, rounds: int, threads: i
     controllers, x = {}, None
     for case in cases:
         os.environ["TORCH_MPPI_OFF"] = ",".join(p for p in (base_off, case) if p)
-        model = Acrobot(dtype=torch.float32)
-        ctrl = tm.MPPI(model, tm.swingup_cost(model), tm.GaussianNoise(1, std=3.0, dtype=torch.float32),
-                       num_samples=samples, horizon=100, dt=0.01, integrator="euler", lambda_=1.0,
-                       temperature="absolute", information_cost=True, keep_nominal=False, keep_zero=True,
-                       compile=True)
-        x = model.hanging() + 0.1
+        ctrl, x = benchmark_command(samples)
         ctrl.command(x)  # compiled here, with the piece off
         if not ctrl.compiled:
             raise RuntimeError(f"the command with {case or 'nothing'} off did not compile")
