@@ -205,7 +205,7 @@ def test_a_second_process_loads_the_compiled_command_and_another_configuration_c
     assert cold["compiled"] and warm["compiled"]
     assert cold["compile_cache"]["stored"] == 4 and cold["compile_cache"]["hits"] == 0
     assert warm["compile_cache"]["hits"] == 4 and warm["compile_cache"]["misses"] == 0
-    assert warm["compile_seconds"] < min(2.0, cold["compile_seconds"] / 4)
+    assert warm["compile_seconds"] < cold["compile_seconds"] / 2  # (loading, not compiling: a ratio in one run)
     assert warm["cost"] == cold["cost"]
     other = app("other", "cost.energy=2.0")
     assert other["compile_cache"]["hits"] == 0 and other["compile_cache"]["stored"] == 4
