@@ -2,6 +2,7 @@
 
     python experiments/rent.py [--rounds 2] [--pieces fastmath direct_call ...] [--skip-app]
     python experiments/rent.py --compile-only [--rounds 3]   # the command's compile time, each piece off
+    python experiments/rent.py --pieces vec_isa dtype_rules --together   # and both off at once
 
 Each piece (``TORCH_MPPI_OFF=NAME``, see :mod:`torch_mppi._process`: the private TorchInductor hooks of
 ``torch_mppi.inductor.TESTED_ON``, the compile cache among them, and the app's start-up measures ``gc_pause``,
@@ -131,6 +132,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--pieces", nargs="+", default=PIECES, choices=PIECES)
     parser.add_argument("--skip-app", action="store_true", help="only the command's column")
+    parser.add_argument("--together", action="store_true",
+                        help="one more case: every piece of --pieces switched off at once")
     parser.add_argument("--compile-only", action="store_true",
                         help="only the compile time of the command, each piece off in turn in one process")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
@@ -144,9 +147,9 @@ def main() -> None:
     if args.compile_child:
         compile_child([c if c != "none" else "" for c in args.cases], args.samples, args.rounds, args.threads)
         return
-    cases = ["", *args.pieces]
+    cases = ["", *args.pieces, *([",".join(args.pieces)] if args.together and len(args.pieces) > 1 else [])]
     if args.compile_only:  # TorchInductor's caches off: every compile is whole
-        in_compile = ["", *(p for p in args.pieces if p not in ("gc_pause", "fast_exit", "allocator"))]
+        in_compile = [c for c in cases if c not in ("gc_pause", "fast_exit", "allocator")]
         env = {**os.environ, "TORCH_MPPI_CACHE_DIR": "off", "TORCHINDUCTOR_FORCE_DISABLE_CACHES": "1"}
         env.pop("TORCH_MPPI_OFF", None)
         command = [sys.executable, __file__, "--compile-child", "--samples", str(args.samples), "--rounds",
@@ -164,7 +167,7 @@ def main() -> None:
             m = statistics.median(found[case])
             print(f"| {case or 'nothing'} | {m:.2f} | {m / base:.2f} | {', '.join(f'{t:.1f}' for t in found[case])} |")
         return
-    in_command = ["", *(p for p in args.pieces if p not in NOT_IN_A_COMMAND)]
+    in_command = [c for c in cases if c not in NOT_IN_A_COMMAND]
     with tempfile.TemporaryDirectory(prefix="rent-") as tmp:
         env = {**os.environ, "TORCH_MPPI_CACHE_DIR": "off", "TORCHINDUCTOR_CACHE_DIR": str(Path(tmp) / "inductor")}
         env.pop("TORCH_MPPI_OFF", None)
