@@ -185,7 +185,7 @@ def main() -> None:
         app: dict[str, dict[str, list[float]]] = {c: {"cold": [], "warm": []} for c in cases}
         for r in range(0 if args.skip_app else args.rounds):
             for case in cases:
-                name = case or "none"
+                name = case.replace(",", "+") or "none"  # (a folder name Hydra takes as one value)
                 fresh = {**os.environ, "TORCH_MPPI_OFF": case,
                          "TORCH_MPPI_CACHE_DIR": str(Path(tmp) / f"cache-{r}-{name}"),
                          "TORCHINDUCTOR_CACHE_DIR": str(Path(tmp) / f"inductor-{r}-{name}")}
