@@ -60,25 +60,15 @@ def benchmark_command(samples: int):
     return ctrl, model.hanging() + 0.1
 
 
-def compile_child(cases: list[str], samples: int, rounds: int, threads: int) -> None:
-    """The benchmark's command compiled afresh for each case in turn (TorchInductor's caches off), ``rounds``
-    times; one JSON line of the compile times (s)."""
+def compile_child(samples: int, threads: int) -> None:
+    """The benchmark's command compiled once in this fresh process (with ``TORCH_MPPI_OFF`` as given, its caches
+    empty); one JSON line: the compile time (s)."""
     import torch
 
-    from torch_mppi import compile_cache
-
     torch.set_num_threads(threads)
-    base_off = os.environ.get("TORCH_MPPI_OFF", "")
-    times: dict[str, list[float]] = {case: [] for case in cases}
-    for _ in range(rounds):
-        for case in cases:
-            compile_cache._memory.clear()  # (the graphs kept in memory for controllers built alike: none)
-            os.environ["TORCH_MPPI_OFF"] = ",".join(p for p in (base_off, case) if p)
-            ctrl, x = benchmark_command(samples)
-            ctrl.command(x)
-            times[case].append(ctrl.compile_seconds)
-    os.environ["TORCH_MPPI_OFF"] = base_off
-    print(json.dumps(times))
+    ctrl, x = benchmark_command(samples)
+    ctrl.command(x)
+    print(json.dumps(ctrl.compile_seconds))
 
 
 def child(cases: list[str], samples: int, commands: int, rounds: int, threads: int) -> None:
@@ -135,7 +125,7 @@ def main() -> None:
     parser.add_argument("--together", action="store_true",
                         help="one more case: every piece of --pieces switched off at once")
     parser.add_argument("--compile-only", action="store_true",
-                        help="only the compile time of the command, each piece off in turn in one process")
+                        help="only the compile time of the command: a fresh process for each piece off and round")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--compile-child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--cases", nargs="+", help=argparse.SUPPRESS)
@@ -145,21 +135,27 @@ def main() -> None:
               args.threads)
         return
     if args.compile_child:
-        compile_child([c if c != "none" else "" for c in args.cases], args.samples, args.rounds, args.threads)
+        compile_child(args.samples, args.threads)
         return
     cases = ["", *args.pieces, *([",".join(args.pieces)] if args.together and len(args.pieces) > 1 else [])]
-    if args.compile_only:  # TorchInductor's caches off: every compile is whole
+    if args.compile_only:  # a fresh process for each case and round, its caches empty: every compile is whole
         in_compile = [c for c in cases if c not in ("gc_pause", "fast_exit", "allocator")]
-        env = {**os.environ, "TORCH_MPPI_CACHE_DIR": "off", "TORCHINDUCTOR_FORCE_DISABLE_CACHES": "1"}
-        env.pop("TORCH_MPPI_OFF", None)
-        command = [sys.executable, __file__, "--compile-child", "--samples", str(args.samples), "--rounds",
-                   str(args.rounds), "--threads", str(args.threads), "--cases", *[c or "none" for c in in_compile]]
-        proc = subprocess.run(command, capture_output=True, text=True, env=env, cwd=ROOT)
-        if proc.returncode != 0:
-            raise RuntimeError(proc.stderr[-3000:])
-        found = json.loads(proc.stdout.strip().splitlines()[-1])
+        found: dict[str, list[float]] = {c: [] for c in in_compile}
+        with tempfile.TemporaryDirectory(prefix="rent-") as tmp:
+            for r in range(args.rounds):
+                for case in in_compile if r % 2 == 0 else in_compile[::-1]:  # (alternating order)
+                    env = {**os.environ, "TORCH_MPPI_CACHE_DIR": "off", "TORCH_MPPI_OFF": case,
+                           "TORCHINDUCTOR_CACHE_DIR": str(Path(tmp) / f"inductor-{r}-{case.replace(',', '+')}")}
+                    command = [sys.executable, __file__, "--compile-child", "--samples", str(args.samples),
+                               "--threads", str(args.threads)]
+                    proc = subprocess.run(command, capture_output=True, text=True, env=env, cwd=ROOT)
+                    if proc.returncode != 0:
+                        raise RuntimeError(proc.stderr[-3000:])
+                    found[case].append(json.loads(proc.stdout.strip().splitlines()[-1]))
+                    print(f"[{r + 1}/{args.rounds}] off={case or 'none':40s} compile {found[case][-1]:.2f} s",
+                          flush=True)
         base = statistics.median(found[""])
-        print(f"the command's compile time, s: medians of {args.rounds} in one process, TorchInductor's caches off")
+        print(f"the command's compile time, s: medians of {args.rounds} fresh processes each, caches empty")
         print()
         print("| switched off | compile, s | ratio | each |")
         print("|---|---|---|---|")
