@@ -165,31 +165,27 @@ def _plant_step(plant: ControlAffineSystem, cost: Cost, substeps: int, h: float)
     (``(..., nu)`` held over the period, or ``(substeps, ..., nu)``, a control per plant step), process noise ``w``
     on the velocities (an empty ``w`` for none); ``finite``: whether every entry of ``x_next`` is finite (0-d; in
     the compiled step, no operation of its own)."""
-    # made once: on a GPU a tensor from a list is a copy that waits for the device
-    vel = torch.tensor(list(plant.velocity_index), dtype=torch.int64, device=plant.device)
     integrate = rk4 if plant.discrete_dt is None else euler  # (a discrete model: its own step, checked in simulate)
+    return _period(lambda x, u: integrate(plant, x, u, h), plant, cost, substeps)
+
+
+def _simulator_step(simulator, cost: Cost, substeps: int, h: float) -> Callable[..., tuple[Tensor, ...]]:
+    """:func:`_plant_step` of a plant that steps itself (``simulator.step(x, u, h)``, ``substeps`` times a
+    period)."""
+    return _period(lambda x, u: simulator.step(x, u, h), simulator.system, cost, substeps)
+
+
+def _period(advance: Callable[[Tensor, Tensor], Tensor], system: ControlAffineSystem, cost: Cost,
+            substeps: int) -> Callable[..., tuple[Tensor, ...]]:
+    """One control period of ``substeps`` plant steps ``advance(x, u)`` (see :func:`_plant_step`)."""
+    # made once: on a GPU a tensor from a list is a copy that waits for the device
+    vel = torch.tensor(list(system.velocity_index), dtype=torch.int64, device=system.device)
 
     def step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         x_next = x
         each = u_plant.ndim > x.ndim  # a control per plant step (a delayed command taking effect mid-period)
         for i in range(substeps):
-            x_next = integrate(plant, x_next, u_plant[i] if each else u_plant, h)
-        if w.numel():
-            x_next = x_next.index_add(-1, vel, w)
-        return x_next, cost.running(x_next, u), torch.isfinite(x_next).all()
-
-    return step
-
-
-def _simulator_step(plant, cost: Cost, substeps: int, h: float) -> Callable[..., tuple[Tensor, ...]]:
-    """:func:`_plant_step` of a plant that steps itself (``plant.step(x, u, h)``, ``substeps`` times a period)."""
-    vel = torch.tensor(list(plant.system.velocity_index), dtype=torch.int64, device=plant.system.device)
-
-    def step(x: Tensor, u: Tensor, u_plant: Tensor, w: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        x_next = x
-        each = u_plant.ndim > x.ndim
-        for i in range(substeps):
-            x_next = plant.step(x_next, u_plant[i] if each else u_plant, h)
+            x_next = advance(x_next, u_plant[i] if each else u_plant)
         if w.numel():
             x_next = x_next.index_add(-1, vel, w)
         return x_next, cost.running(x_next, u), torch.isfinite(x_next).all()
