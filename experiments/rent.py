@@ -2,11 +2,11 @@
 
     python experiments/rent.py [--rounds 2] [--pieces fastmath direct_call ...] [--skip-app]
     python experiments/rent.py --compile-only [--rounds 3]   # the command's compile time, each piece off
-    python experiments/rent.py --pieces vec_isa dtype_rules --together   # and both off at once
+    python experiments/rent.py --pieces dtype_rules cpp.vec_isa_ok --together   # and both off at once
 
 Each piece (``TORCH_MPPI_OFF=NAME``, see :mod:`torch_mppi._process`: the private TorchInductor hooks of
-``torch_mppi.inductor.TESTED_ON``, the compile cache among them, and the app's start-up measures ``gc_pause``,
-``allocator`` and ``fast_exit``) is switched off alone, against nothing switched off:
+``torch_mppi.inductor.TESTED_ON``, the compile cache among them, and the app's start-up measures ``gc_pause``
+and ``allocator``) is switched off alone, against nothing switched off:
 
 - **command**: the benchmark's acrobot command (float32, T = 100, Euler, K = 4096, two threads, as
   ``experiments/ab_versions.py``), compiled. In one process (the compile cache off), one controller per piece,
@@ -42,8 +42,8 @@ from startup import run_once  # noqa: E402
 
 from torch_mppi.inductor import TESTED_ON  # noqa: E402
 
-PIECES = [*TESTED_ON, "gc_pause", "allocator", "fast_exit"]
-NOT_IN_A_COMMAND = ("gc_pause", "fast_exit", "allocator", "compile_cache")  # (allocator: own processes; cache: off)
+PIECES = [*TESTED_ON, "gc_pause", "allocator"]
+NOT_IN_A_COMMAND = ("gc_pause", "allocator", "compile_cache")  # (the allocator: own processes; the cache: off)
 
 
 def benchmark_command(samples: int):
@@ -139,7 +139,7 @@ def main() -> None:
         return
     cases = ["", *args.pieces, *([",".join(args.pieces)] if args.together and len(args.pieces) > 1 else [])]
     if args.compile_only:  # a fresh process for each case and round, its caches empty: every compile is whole
-        in_compile = [c for c in cases if c not in ("gc_pause", "fast_exit", "allocator")]
+        in_compile = [c for c in cases if c not in ("gc_pause", "allocator")]
         found: dict[str, list[float]] = {c: [] for c in in_compile}
         with tempfile.TemporaryDirectory(prefix="rent-") as tmp:
             for r in range(args.rounds):

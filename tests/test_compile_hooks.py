@@ -9,7 +9,6 @@ import torch
 import torch._inductor
 import torch._inductor.config as inductor_config
 from test_compiled import controller, run
-from torch._inductor import cpu_vec_isa
 from torch._inductor.dtype_propagation import DtypePropagationOpsHandler
 from torch._inductor.output_code import CompiledFxGraph
 
@@ -30,8 +29,8 @@ def assert_same(a, b, rtol, atol):
 
 def originals():
     """What the hooks patch while compiling, as it is now."""
-    return (cpu_vec_isa.valid_vec_isa_list, DtypePropagationOpsHandler.__dict__.get("__init__"),
-            CompiledFxGraph.__dict__.get("__call__"), inductor_config.get_config_copy())
+    return (DtypePropagationOpsHandler.__dict__.get("__init__"), CompiledFxGraph.__dict__.get("__call__"),
+            inductor_config.get_config_copy())
 
 
 def test_the_table_names_the_hooks_and_the_releases_they_apply_on():
@@ -51,12 +50,11 @@ def test_on_an_untested_release_commands_compile_plainly_and_give_the_eager_numb
     monkeypatch.setattr(inductor, "TORCH_VERSION", "2.99")
     monkeypatch.setattr(inductor, "register_lowering", lambda: pytest.fail("the lowerings were registered"))
     monkeypatch.setattr(compiled, "_warned", set())
-    isa, init, call, config = originals()
+    init, call, config = originals()
     real = torch._inductor.compile
     seen = []
 
     def compile_unpatched(graph, inputs):
-        assert cpu_vec_isa.valid_vec_isa_list is isa
         assert DtypePropagationOpsHandler.__dict__["__init__"] is init
         now = inductor_config.get_config_copy()
         changed = {k for k in config if now[k] != config[k]}
@@ -80,7 +78,7 @@ def test_on_an_untested_release_commands_compile_plainly_and_give_the_eager_numb
     assert seen and fast.compiled and not fast.engine.failed and not compiled._warned
     assert not any(hasattr(g, "wrapped") for g in fast.engine._graphs.values())  # AOTAutograd's wrappers kept
     assert_same(a, b, rtol=1e-3, atol=1e-3)
-    assert originals()[:2] == (isa, init)
+    assert originals()[0] is init
 
 
 @pytest.mark.parametrize("where", ["compiler", "first call"])
@@ -103,13 +101,13 @@ def test_every_patch_is_undone_when_compiling_raises(monkeypatch, where):
     with pytest.raises(RuntimeError, match="broke"):
         inductor.compile_graph(lambda t: (t * 2.0 + 1.0,), [torch.ones(8)])
     after = originals()
-    for i, name in enumerate(("valid_vec_isa_list", "DtypePropagationOpsHandler.__init__", "CompiledFxGraph.__call__")):
+    for i, name in enumerate(("DtypePropagationOpsHandler.__init__", "CompiledFxGraph.__call__")):
         assert after[i] is before[i], name
-    assert after[3] == before[3]  # the inductor config
+    assert after[2] == before[2]  # the inductor config
     # the patches were in place while compiling (this torch is in the table) ...
-    assert applied[0][0] is not before[0] and applied[0][1] is not before[1] and applied[0][3] != before[3]
+    assert applied[0][0] is not before[0] and applied[0][2] != before[2]
     if where == "first call":
-        assert applied[1][2] is not before[2]  # ... and direct_call's watch while the graph was first called
+        assert applied[1][1] is not before[1]  # ... and direct_call's watch while the graph was first called
     # ... and the lock is free again: another thread can compile
     got = []
     thread = threading.Thread(target=lambda: got.append(inductor._LOCK.acquire(timeout=5) and inductor._LOCK.release()))

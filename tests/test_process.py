@@ -63,9 +63,9 @@ def test_the_app_process_freezes_what_it_loaded(monkeypatch):
 
 
 @pytest.mark.cli
-def test_the_app_ends_after_its_exit_handlers_with_every_output_complete(tmp_path):
-    """The quick exit of a complete run: status 0, the summary line reaches a pipe, run.log has the run's last
-    record, the recording has its footer (Rerun warns when reading a file without one) and every step."""
+def test_a_complete_run_ends_with_every_output_written(tmp_path):
+    """A complete run: status 0, the summary line reaches a pipe, run.log has the run's last record, the
+    recording has its footer (Rerun warns when reading a file without one) and every step."""
     import json
     import warnings
 

@@ -1,5 +1,5 @@
-"""The app's process, its start and its end: imports without the cyclic garbage collector, an allocator that
-keeps the memory it frees, and an exit that skips the interpreter's teardown once the run is complete.
+"""The app's process: imports without the cyclic garbage collector, and an allocator that keeps the memory it
+frees.
 
 **Imports.** Importing torch, Hydra, Rerun and the rest creates about a million objects and almost no garbage,
 yet the collector runs over and over while they load, each full collection walking everything loaded so far
@@ -9,15 +9,6 @@ before, so a caller's own choice stands. In the app's own process (:func:`app_pr
 also moved out of the collector's reach on leaving (``gc.freeze()``): else the first collection after the
 pause walks all of them at once (0.1-0.17 s there). A program that imports the package keeps its collector as
 it was: nothing of it is frozen.
-
-**Exit.** When the app's run is complete (:func:`run_complete`, called by the command line once ``main``
-returned: every file written and closed, the recording's stream disconnected), the interpreter's teardown is
-left out: deallocating every module's objects and the libraries' own destructors took about 0.15 s of the
-command's wall time. The process still runs everything a normal exit runs first (the interpreter waits for
-its non-daemon threads, then calls every exit handler, Python's logging's among them), because the handler
-that ends it is registered before any other (by this module, imported first) and so is called last; it
-flushes stdout and stderr and ends the process with status 0. A run that fails, is refused or is stopped by
-a signal exits as usual, with its own status.
 
 **Memory.** A compiled command allocates its intermediate buffers on every call and frees them at its end
 (1.6 MB each at K = 4096, T = 100). glibc's allocator adapts its thresholds as it goes, and with some sequences
@@ -30,13 +21,12 @@ freed memory. The process's resident memory then stays at its peak.
 
 **Switches.** ``TORCH_MPPI_OFF`` (a comma-separated list) switches pieces off one by one, to measure what each
 earns (``experiments/rent.py``): ``gc_pause`` (:func:`without_collections`), ``allocator``
-(:func:`keep_freed_memory`), ``fast_exit`` (:func:`run_complete`), and the private TorchInductor hooks of
+(:func:`keep_freed_memory`), and the private TorchInductor hooks of
 :data:`torch_mppi.inductor.TESTED_ON` by their names (``compile_cache`` among them).
 """
 
 from __future__ import annotations
 
-import atexit
 import gc
 import os
 import sys
@@ -99,26 +89,3 @@ def keep_freed_memory(mmap_threshold: int = 1 << 28, trim_threshold: int = 1 << 
     except (OSError, AttributeError):
         return False
     return bool(mallopt(_M_MMAP_THRESHOLD, mmap_threshold)) and bool(mallopt(_M_TRIM_THRESHOLD, trim_threshold))
-
-
-_complete = [False]
-
-
-def run_complete() -> None:
-    """Say that the app's run is over and its files are closed: the process ends after its exit handlers."""
-    _complete[0] = "fast_exit" not in switched_off()
-
-
-def _end_after_the_exit_handlers() -> None:
-    if not _complete[0]:
-        return
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):  # closed, or a broken pipe: nothing more can be written there
-            pass
-    os._exit(0)
-
-
-if app_process():
-    atexit.register(_end_after_the_exit_handlers)  # first registered: called after every other exit handler

@@ -1,13 +1,13 @@
 """Compiling one traced graph with TorchInductor: :func:`compile_graph`, and what makes it cheap to build and call.
 
 :func:`compile_graph` traces a function of tensors (``make_fx``) and compiles it with ``torch._inductor.compile``
-under :data:`INDUCTOR_OPTIONS`, with two workarounds for TorchInductor's cost on a small CPU (the probe builds
-of :func:`_plain_vec_isa`, the dtype-rule table of :func:`_dtype_rules_once`) and the fused operators of
-:mod:`torch_mppi.fastmath`; :func:`direct_call` then calls the generated code without AOTAutograd's runtime
-wrappers where that returns exactly the same. :func:`untraced` keeps a computation out of a traced graph.
-The command built from such graphs is :mod:`torch_mppi.compiled`.
+under :data:`INDUCTOR_OPTIONS`, with a workaround for TorchInductor's cost on a small CPU (the dtype-rule table
+of :func:`_dtype_rules_once`) and the fused operators of :mod:`torch_mppi.fastmath`; :func:`direct_call` then
+calls the generated code without AOTAutograd's runtime wrappers where that returns exactly the same.
+:func:`untraced` keeps a computation out of a traced graph. The command built from such graphs is
+:mod:`torch_mppi.compiled`.
 
-Those workarounds, the options and the lowerings reach into TorchInductor's private internals, which change
+That workaround, the options and the lowerings reach into TorchInductor's private internals, which change
 between torch releases: each applies only on the releases it was tested on (:data:`TESTED_ON`), and elsewhere
 graphs compile with TorchInductor's defaults. The patches are process-global, so compiling holds one lock
 (threads compile one after another) and every patch is undone when compiling raises.
@@ -16,7 +16,6 @@ graphs compile with TorchInductor's defaults. The patches are process-global, so
 from __future__ import annotations
 
 import contextlib
-import functools
 import os
 import re
 import threading
@@ -33,7 +32,6 @@ from torch_mppi.fastmath import as_numbers, register_lowering
 #: on. On any other release a hook is skipped and TorchInductor's own behaviour stands: graphs still compile,
 #: only without that optimisation. Add a release here once the compiled tests pass on it.
 TESTED_ON: dict[str, tuple[str, ...]] = {
-    "vec_isa": ("2.13", "2.14"),  # _plain_vec_isa: patches torch._inductor.cpu_vec_isa.valid_vec_isa_list
     "dtype_rules": ("2.13", "2.14"),  # _dtype_rules_once: patches DtypePropagationOpsHandler.__init__
     "direct_call": ("2.13", "2.14"),  # direct_call: watches CompiledFxGraph.__call__, then calls its current_callable
     "fastmath": ("2.13", "2.14"),  # torch_mppi.fastmath.register_lowering: lowerings via torch._inductor.lowering
@@ -66,46 +64,6 @@ def hooks_enabled(version: str | None = None) -> frozenset[str]:
 
 # TorchInductor's config and the classes patched here are process-global: one thread compiles at a time
 _LOCK = threading.RLock()
-
-
-@contextlib.contextmanager
-def _plain_vec_isa():
-    """While compiling on an x86 CPU: take the plain AVX-512 / AVX2 code generation from the CPU's flags.
-
-    TorchInductor otherwise builds and loads probe programs for AVX-512 VNNI and AMX (used by int8 and bf16
-    matrix templates only) in every new process: about 4 s cold and 1 s warm on a 2-core machine. This swaps
-    its list of usable instruction sets for the duration of our compiles (the compiled kernels' cache keys
-    depend on it, so it must be the same in every process); any failure leaves it untouched.
-    """
-    if "vec_isa" not in hooks_enabled():
-        yield
-        return
-    try:
-        from torch._inductor import cpu_vec_isa as isa
-    except ImportError:  # pragma: no cover
-        yield
-        return
-    original = getattr(isa, "valid_vec_isa_list", None)
-    plain = (getattr(isa, "VecAVX512", None), getattr(isa, "VecAVX2", None))
-    if original is None or None in plain or not hasattr(isa, "x86_isa_checker"):
-        yield
-        return
-
-    @functools.cache
-    def valid_vec_isa_list():
-        import platform
-
-        if platform.machine() not in ("x86_64", "AMD64"):
-            return original()
-        flags = isa.x86_isa_checker()
-        usable = (v for v in isa.supported_vec_isa_list if type(v) in plain and all(f in flags for f in str(v).split()))
-        return [v for v in usable if v]  # (bool(v) settles AVX-512's bf16 flag the same way in every process)
-
-    isa.valid_vec_isa_list = valid_vec_isa_list
-    try:
-        yield
-    finally:
-        isa.valid_vec_isa_list = original
 
 
 @contextlib.contextmanager
@@ -185,8 +143,7 @@ def compile_graph(fn: Callable[..., tuple[Tensor, ...]], example_inputs: list[Te
         inputs = [as_input(captured[i]) for i in used] + list(example_inputs)
         mode = FakeTensorMode(shape_env=ShapeEnv())
         fake = [mode.from_tensor(t, static_shapes=True) for t in inputs]
-        isa = _plain_vec_isa() if cpu else contextlib.nullcontext()  # (a GPU's kernels: no CPU instruction sets)
-        with torch._inductor.config.patch(options), isa, _dtype_rules_once():
+        with torch._inductor.config.patch(options), _dtype_rules_once():
             compiled = torch._inductor.compile(graph, fake)
         call = direct_call(compiled, inputs)
         call.used = used  # type: ignore[attr-defined]

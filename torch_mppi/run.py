@@ -399,20 +399,16 @@ def main(cfg: DictConfig) -> float | None:
 
 
 def cli() -> None:
-    """The command line (``python -m torch_mppi.run``, the ``torch-mppi`` script): :func:`main`, then a quick exit;
-    what Hydra refuses while composing is reported in one line (:func:`torch_mppi.refusals.reported`).
+    """The command line (``python -m torch_mppi.run``, the ``torch-mppi`` script): :func:`main`; what Hydra
+    refuses while composing is reported in one line (:func:`torch_mppi.refusals.reported`).
 
-    When the run is over every file is written and closed; what is left is the interpreter's teardown. In the
-    app's process it is skipped after the exit handlers have run (:mod:`torch_mppi._process`); elsewhere (a
-    caller of this function) ``gc.freeze()`` at the end keeps its final collection off the objects of torch,
-    Hydra and Rerun. Frozen once before the run too, the modules imported so far are not walked again by the
-    run's own collections.
+    ``gc.freeze()`` before the run keeps the run's own collections off the modules imported so far (torch, Hydra,
+    Rerun), and after it keeps the interpreter's final collection off them.
     """
     gc.freeze()
     with refusals.reported(CONF_DIR):  # Hydra's refusals in one line, as the app's own
         main()
     gc.freeze()
-    _process.run_complete()
 
 
 if __name__ == "__main__":
