@@ -83,6 +83,51 @@ def test_cem_elites_mean_and_std_are_the_smoothed_elite_statistics():
     assert float(extras["elite_threshold"]) == float(cost.sort().values[9])
 
 
+def correlated_cem(**kwargs):
+    """CEM on the two-link arm with knot noise correlated between its two torques (a common part)."""
+    from torch_mppi.systems import TwoLinkArm
+
+    system = TwoLinkArm(dtype=F64)
+    factor = torch.tensor([[0.5, 0.0], [0.4, 0.3]], dtype=F64)  # Sigma = L L^T, correlation 0.8
+    settings = dict(num_samples=20000, horizon=2, dt=0.1, keep_nominal=False, keep_zero=False, seed=3,
+                    elite_fraction=0.5, alpha=0.5, min_std=0.0)
+    settings.update(kwargs)
+    return system, factor, CEM(system, swingup_cost(system), GaussianNoise(2, factor=factor, dtype=F64), **settings)
+
+
+def test_cem_with_correlated_noise_samples_its_covariance_and_adapts_along_its_factor():
+    """A square factor L: the first samples have the noise's covariance L L^T (not its diagonal alone); the update
+    maps the elites' deviations back through L^-1 and smooths their std along each column of L."""
+    system, factor, ctrl = correlated_cem()
+    x = system.hanging()
+    ctrl.reset()
+    state = ctrl.state
+    torch.testing.assert_close(state.std, torch.ones(2, 2, dtype=F64), rtol=0, atol=0)
+    ctrl.command(x)
+    s = ctrl.last_samples
+    deviation = (s.knots - state.plan).reshape(-1, 2, 2)
+    for knot in range(2):
+        cov = torch.cov(deviation[:, knot].T)
+        torch.testing.assert_close(cov, factor @ factor.T, rtol=0, atol=0.01)  # (K = 20000: within 3 sigma)
+    new, _ = ctrl.update(state, s)  # (the state after the command is this one shifted by a knot)
+    elites = s.knots[s.cost.argsort()[:ctrl.num_elites]]
+    along = (elites - elites.mean(0)) @ torch.linalg.inv(factor).T
+    torch.testing.assert_close(new.std, 0.5 * state.std + 0.5 * along.std(0, unbiased=False))
+    torch.testing.assert_close(new.plan, 0.5 * state.plan + 0.5 * elites.mean(0))
+    torch.testing.assert_close(ctrl.state.std[0], new.std[1], rtol=0, atol=0)
+
+
+def test_cem_floors_the_std_along_each_column_in_the_controls_units_and_a_diagonal_noise_has_no_basis():
+    _, factor, ctrl = correlated_cem(num_samples=200, min_std=10.0)
+    ctrl.command(torch.zeros(4, dtype=F64))
+    new, _ = ctrl.update(ctrl.init_state(), ctrl.last_samples)
+    torch.testing.assert_close(new.std * torch.linalg.vector_norm(factor, dim=0), torch.full((2, 2), 10.0, dtype=F64))
+    system = Pendulum(dtype=F64)
+    diagonal = CEM(system, ControlBowl(), GaussianNoise(1, sigma=torch.tensor([[4.0]], dtype=F64), dtype=F64),
+                   num_samples=8, horizon=2)
+    assert diagonal.basis is None and float(diagonal.init_state().std[0, 0]) == 2.0  # the noise's std, as before
+
+
 def test_tsallis_weights_tend_to_mppi_weights_as_q_tends_to_one():
     cost = torch.rand(3, 500, dtype=F64) * 10
     lam = torch.tensor([0.5, 1.0, 3.0], dtype=F64)

@@ -7,9 +7,13 @@ Sample knots around the mean with a per-knot standard deviation, take the ``num_
 
 The standard deviation is part of the state: it is carried from one command to the next (shifted with the
 plan, the noise's std entering at the end) and, compiled, is an input and output of the command's graphs.
-The sampling distribution is a diagonal Gaussian per knot: of a noise with correlations (a full ``sigma``, a
-square ``factor``) CEM takes the marginal std ``sqrt(diag Sigma)`` to start from, and the time correlation of
-coloured noise; a low-rank ``factor`` (fewer normals than controls) is refused.
+The sampling distribution is a diagonal Gaussian per knot in the noise's basis. With a diagonal noise (``std``)
+that is each control with its own std, starting from the noise's. With correlations between the controls (a full
+``sigma``, a square ``factor`` ``L``: e.g. a part common to a quadrotor's four rotors) CEM samples
+``plan + L (s * z)`` and adapts ``s``, the std along each column of ``L`` (starting from 1, so the first samples
+have the noise's covariance), from the elites' deviations mapped back through ``L^-1``; ``min_std`` floors the
+std along each column in the controls' units (``s_j |L_j| >= min_std``). Coloured noise keeps its time
+correlation either way; a low-rank ``factor`` (fewer normals than controls) is refused.
 """
 
 from __future__ import annotations
@@ -38,8 +42,8 @@ class CEM(SamplingController):
         num_elites: the elites per command (default: ``elite_fraction * K``, at least 1).
         elite_fraction: the elites' share of K when ``num_elites`` is not given, in (0, 1].
         alpha: smoothing of the mean and std updates, in (0, 1] (1: the elites' values themselves).
-        min_std: the floor of the standard deviation (>= 0); the initial one is the noise's std
-            (``sqrt(diag Sigma)``: the noise's correlations between controls are not CEM's).
+        min_std: the floor of the standard deviation (>= 0), in the controls' units; the initial one is the
+            noise's (with correlated noise, along each column of its factor: see the module).
         **kwargs: the arguments of :class:`SamplingController`.
     """
 
@@ -62,7 +66,16 @@ class CEM(SamplingController):
         elif _checks.at_least("num_elites", num_elites, 1) > k:
             raise ValueError(f"num_elites={num_elites} is not accepted: it must be <= num_samples={k}")
         self.num_elites = num_elites
-        self.initial_std = self.noise.std  # (nu,)
+        chol = self.noise.chol
+        #: the noise's factor where it correlates the controls (its basis: see the module), else None
+        self.basis = None if bool(torch.equal(chol, torch.diag(torch.diagonal(chol)))) else chol
+        if self.basis is None:
+            self.initial_std, self.std_floor = self.noise.std, None  # (nu,): std in the controls' units
+        else:
+            self.initial_std = torch.ones_like(self.noise.std)  # (nu,): std along each column of the basis
+            self.basis_inverse = torch.linalg.inv(chol)
+            self.basis_norm = torch.linalg.vector_norm(chol, dim=0)  # |L_j|: a unit of s_j in the controls' units
+            self.std_floor = self.min_std / self.basis_norm
 
     def init_state(self, batch_shape: tuple[int, ...] = ()) -> CEMState:
         plan = super().init_state(batch_shape).plan
@@ -70,19 +83,26 @@ class CEM(SamplingController):
 
     def perturb(self, state: CEMState, drawn: Tensor, scale: Tensor) -> Tensor:
         z = self.noise.standard(self.noise_shape(state.plan.shape[:-2]), drawn).movedim(0, -2)  # (..., K, N, nu)
-        return state.plan.unsqueeze(-3) + (state.std * scale).unsqueeze(-3) * z
+        deviation = (state.std * scale).unsqueeze(-3) * z
+        if self.basis is not None:
+            deviation = deviation @ self.basis.T
+        return state.plan.unsqueeze(-3) + deviation
 
     def update(self, state: CEMState, samples: Samples) -> tuple[CEMState, dict[str, Tensor]]:
         worst_first = samples.cost.topk(self.num_elites, dim=-1, largest=False)
         elites = torch.zeros_like(samples.cost).scatter(-1, worst_first.indices, 1.0 / self.num_elites)
         mean = torch.einsum("...k,...knu->...nu", elites, samples.knots)
         deviation = samples.knots - mean.unsqueeze(-3)
+        if self.basis is not None:
+            deviation = deviation @ self.basis_inverse.T  # (the deviations' normals along the basis)
         var = torch.einsum("...k,...knu->...nu", elites, deviation * deviation)
         a = self.alpha
         plan = (1 - a) * state.plan + a * mean
-        std = ((1 - a) * state.std + a * var.sqrt()).clamp(min=self.min_std)
+        std = (1 - a) * state.std + a * var.sqrt()
+        std = std.clamp(min=self.min_std) if self.std_floor is None else torch.maximum(std, self.std_floor)
+        in_units = std if self.basis is None else std * self.basis_norm
         extras = {"weights": elites, "elite_threshold": worst_first.values[..., -1],
-                  "std": std.mean(dim=(-2, -1))}
+                  "std": in_units.mean(dim=(-2, -1))}
         return CEMState(plan, std), extras
 
     def shift(self, state: CEMState, seconds: float | None = None) -> CEMState:
