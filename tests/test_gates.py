@@ -131,9 +131,10 @@ def test_compiled_gates_command_equals_the_eager_one():
 
 
 @pytest.mark.slow
-def test_mppi_flies_through_the_gates(tmp_path):
-    m = run(compose_cfg("+task=gates", "sim.episodes=2", "sim.seed=0", "progress=false", "recording.enabled=false",
-                        "threads=1"), tmp_path)
+@pytest.mark.parametrize("controller", ["mppi", "cem"])  # (CEM: sampling along the noise factor's columns)
+def test_mppi_and_cem_fly_through_the_gates(tmp_path, controller):
+    m = run(compose_cfg("+task=gates", f"controller={controller}", "sim.episodes=2", "sim.seed=0", "progress=false",
+                        "recording.enabled=false", "threads=1"), tmp_path)
     assert m["successes"] == 2 and m["frame_episodes"] == 0 and m["gates_passed"] == 4.0 and m["finish_time"] < 10
 
 
