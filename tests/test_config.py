@@ -112,10 +112,19 @@ def test_build_device_dtype_and_plant():
     (["noise.std=2"], [2.0, 0.5]),  # the scale keeps the joints' ratio
     (["noise.scale=null"], [3.0, 3.0]),
     (["noise=colored"], [3.0, 0.75]),
+    (["noise.gain=0.5"], [1.5, 0.375]),  # the gain multiplies the noise whatever its form
+    (["noise=colored", "noise.gain=2"], [6.0, 1.5]),
 ])
 def test_noise_scale_gives_each_control_its_std(overrides, std):
     noise = build(compose_cfg("system=two_link_arm", *overrides)).noise
     assert torch.diagonal(noise.chol).tolist() == pytest.approx(std)
+
+
+def test_noise_gain_scales_a_covariance_and_a_factor():
+    sigma = build(compose_cfg("system=two_link_arm", "noise.sigma=[[4.0,1.0],[1.0,9.0]]", "noise.gain=0.5")).noise
+    assert torch.allclose(sigma.sigma, 0.25 * torch.tensor([[4.0, 1.0], [1.0, 9.0]]))
+    gates, halved = (build(compose_cfg("+task=gates", *extra)).noise for extra in ((), ("noise.gain=0.5",)))
+    assert torch.allclose(halved.chol, 0.5 * gates.chol) and torch.allclose(halved.sigma, 0.25 * gates.sigma)
 
 
 # key named in the message, override; all are refused before any rollout
@@ -147,6 +156,8 @@ RANGE_ERRORS = [
     ("noise.sigma", "system=two_link_arm noise.sigma=[[1.0]]"),  # not 2 x 2
     ("noise.sigma", "noise.sigma=[[1.0,0.0],[0.0,1.0]]"),  # not 1 x 1
     ("noise.std", "noise.std=0"),
+    ("noise.gain", "noise.gain=0"),
+    ("noise.gain", "noise=colored noise.gain=-2"),
     ("noise.scale", "system=two_link_arm noise.scale=[1.0]"),  # one factor per control
     ("noise.scale", "system=two_link_arm noise.scale=[1.0,0.0]"),
     ("sim.duration", "sim.duration=-1"),

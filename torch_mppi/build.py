@@ -289,18 +289,22 @@ def _noise_std(node: DictConfig, model: ControlAffineSystem) -> float | torch.Te
 
 def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
     """``N(0, std^2 I)`` or ``N(0, sigma)`` over the model's ``nu`` controls; ``noise.scale`` gives each control
-    its own std, ``std * scale_i``; ``sigma`` or ``factor`` replace both."""
+    its own std, ``std * scale_i``; ``sigma`` or ``factor`` replace both. ``noise.gain`` multiplies whichever
+    form is given (``std`` and ``factor`` by ``gain``, ``sigma`` by ``gain^2``): one number a sweep can tune
+    when a task's noise is a matrix."""
     node = cfg.noise
-    with keyed("noise", ("name",)):
+    with keyed("noise", ("name", "gain")):
         name = _checks.one_of("name", node.name, ("gaussian", "colored"))
+        gain = _checks.positive("gain", node.get("gain", 1.0))
     if name == "colored":
         with keyed("noise", node.keys(), {"noise sigma": "sigma", "noise std": "std"}):
             sigma = None if node.sigma is None else torch.tensor(_covariance(node, model), dtype=model.dtype)
-            std = None if sigma is not None else _noise_std(node, model)  # echoed as given, not per control
+            std = None if sigma is not None else _noise_std(node, model) * gain  # echoed as given, not per control
+            sigma = None if sigma is None else sigma * gain**2
             return ColoredNoise(model.nu, std=std, sigma=sigma, beta=node.beta, dtype=model.dtype, device=model.device)
     with keyed("noise", node.keys(), {"noise sigma": "sigma", "noise std": "std"}):
         if node.sigma is not None:
-            sigma = torch.tensor(_covariance(node, model), dtype=model.dtype)
+            sigma = torch.tensor(_covariance(node, model), dtype=model.dtype) * gain**2
             return GaussianNoise(model.nu, sigma=sigma, dtype=model.dtype, device=model.device)
         if node.get("factor") is not None:
             rows = _number_rows("noise.factor", node.factor)
@@ -309,9 +313,9 @@ def build_noise(cfg: DictConfig, model: ControlAffineSystem) -> GaussianNoise:
                     f"noise.factor={rows} is not accepted: a {model.nu} x m matrix (a row per control "
                     f"{', '.join(model.control_names)}) is accepted"
                 )
-            factor = torch.tensor(rows, dtype=model.dtype)
+            factor = torch.tensor(rows, dtype=model.dtype) * gain
             return GaussianNoise(model.nu, factor=factor, dtype=model.dtype, device=model.device)
-        return GaussianNoise(model.nu, std=_noise_std(node, model), dtype=model.dtype, device=model.device)
+        return GaussianNoise(model.nu, std=_noise_std(node, model) * gain, dtype=model.dtype, device=model.device)
 
 
 def build_sim(cfg: DictConfig, model: ControlAffineSystem) -> tuple[ControlAffineSystem, torch.Tensor, dict]:

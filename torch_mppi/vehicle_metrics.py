@@ -123,7 +123,7 @@ def evaluate_gates(episode: Episode, gates, robot_radius: float) -> dict[str, Te
     - ``gates_passed``: how many gates were passed in order (:func:`~torch_mppi.worlds.gates.passages`: the plane
       crossed inside the opening, after the gate before); ``finish_time``: when the last one was (NaN if not);
     - ``frame_hits``: touches of a frame, each entry of the sphere into one; ``min_frame_clearance`` (m);
-    - ``success``: every gate passed in order and no frame touched.
+    - ``success``: every gate passed in order and no frame touched; ``progress``: the share of the gates passed.
     """
     states = episode.states
     passed, at = passages(states, episode.time, gates)
@@ -137,6 +137,7 @@ def evaluate_gates(episode: Episode, gates, robot_radius: float) -> dict[str, Te
         "success": (count == gates.count) & (hits == 0),
         "finish_time": at[..., -1],
         "gates_passed": count,
+        "progress": count.double() / gates.count,
         "frame_hits": hits,
         "min_frame_clearance": gap.amin(-1),
     }
@@ -148,14 +149,15 @@ GATES_PER_EPISODE = ("success", "finish_time", "gates_passed", "frame_hits", "mi
 def aggregate_gates(metrics: dict[str, Tensor]) -> dict[str, object]:
     """Summary of a batch of flights (:func:`evaluate_gates`): ``successes``, ``success`` and its Wilson interval;
     ``finish_time``: the median of the successful episodes' with its bootstrap interval; ``frame_episodes`` (those
-    that touched a frame) and ``frame_hits`` (the mean count); ``gates_passed`` (the mean); every episode's own
-    values in ``per_episode``."""
+    that touched a frame) and ``frame_hits`` (the mean count); ``gates_passed`` and ``progress`` (the share of the
+    gates passed), the means; every episode's own values in ``per_episode``."""
     head = success_and_time(metrics, "finish_time")
     return {
         **head,
         "frame_episodes": int((torch.as_tensor(metrics["frame_hits"]) > 0).sum()),
         "frame_hits": float(torch.as_tensor(metrics["frame_hits"], dtype=torch.float64).mean()),
         "gates_passed": float(torch.as_tensor(metrics["gates_passed"], dtype=torch.float64).mean()),
+        "progress": float(torch.as_tensor(metrics["progress"], dtype=torch.float64).mean()),
         "min_frame_clearance": float(torch.as_tensor(metrics["min_frame_clearance"]).min()),
         "per_episode": {name: metrics[name] for name in GATES_PER_EPISODE},
     }
