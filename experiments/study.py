@@ -4,7 +4,8 @@
     python experiments/study.py multirun/tune/cem_acrobot/DATE_TIME [--out FOLDER]
 
 Reads ``optuna.db`` in the sweep folder (needs the tune extra: ``pip install -e ".[tune]"``) and each trial's
-``metrics.json`` for its success count and swing-up time.
+``metrics.json`` for its success count and the task's time (the swing-up's, or a vehicle's arrival, lap or
+finish), and the share of the task done where the task counts one (the gates passed).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import optuna  # noqa: E402
 
+from torch_mppi.metrics import TIME_KEYS  # noqa: E402
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -32,20 +35,28 @@ def main() -> None:
     study = optuna.load_study(study_name=name, storage=storage)
     trials = [t for t in study.trials if t.value is not None]
     keys = sorted({k for t in trials for k in t.params})
+    rows = []
+    for t in sorted(trials, key=lambda t: -t.value if study.direction.name == "MAXIMIZE" else t.value):
+        try:
+            rows.append((t, json.loads((args.sweep / str(t.number) / "metrics.json").read_text())))
+        except (OSError, json.JSONDecodeError):
+            rows.append((t, {}))
+    found = [m for _, m in rows if m]
+    time_key = next((k for k in TIME_KEYS if any(m.get(k) is not None for m in found)), "swingup_time")
+    with_progress = any("progress" in m for m in found)
+    head = ["trial", "objective", "success", f"median {time_key.replace('_', ' ')} (s)"]
+    head += ["share done"] if with_progress else []
     lines = [f"# Study `{name}`", "", f"{len(study.trials)} trials ({len(trials)} complete), sampler "
              f"{type(study.sampler).__name__}, direction {study.direction.name.lower()}; best trial "
              f"{study.best_trial.number} with objective {study.best_value:.4f}.", "",
-             "| trial | objective | success | median swing-up (s) | " + " | ".join(keys) + " |",
-             "|" + "---|" * (4 + len(keys))]  # fmt: skip
-    for t in sorted(trials, key=lambda t: -t.value if study.direction.name == "MAXIMIZE" else t.value):
-        try:
-            m = json.loads((args.sweep / str(t.number) / "metrics.json").read_text())
-            success, time = f"{m['successes']}/{m['episodes']}", m.get("swingup_time")
-        except (OSError, KeyError, json.JSONDecodeError):
-            success, time = "?", None
+             "| " + " | ".join(head + keys) + " |", "|" + "---|" * (len(head) + len(keys))]  # fmt: skip
+    for t, m in rows:
+        success = f"{m['successes']}/{m['episodes']}" if "successes" in m and "episodes" in m else "?"
+        time = m.get(time_key)
         cells = [f"{t.params[k]:.4g}" if isinstance(t.params.get(k), float) else str(t.params.get(k, "")) for k in keys]
-        time_cell = "-" if time is None else f"{time:.2f}"
-        lines.append(f"| {t.number} | {t.value:.4f} | {success} | {time_cell} | " + " | ".join(cells) + " |")
+        front = [str(t.number), f"{t.value:.4f}", success, "-" if time is None else f"{time:.2f}"]
+        front += ([f"{m['progress']:.2f}" if "progress" in m else "?"] if with_progress else [])
+        lines.append("| " + " | ".join(front + cells) + " |")
     (out / "study.md").write_text("\n".join(lines) + "\n")
     fig, ax = plt.subplots(figsize=(6, 3.4), constrained_layout=True)
     numbers, values = [t.number for t in trials], [t.value for t in trials]

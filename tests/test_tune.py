@@ -28,8 +28,8 @@ def test_one_more_success_outranks_any_swingup_time():
 
 def test_a_vehicle_task_is_ranked_by_its_own_time_then_by_its_progress():
     def flight(successes, finish, passed, episodes=10, gates=4):
-        return {"success": successes / episodes, "finish_time": finish, "progress": passed / gates,
-                "episodes": episodes, "duration": 10.0}
+        return {"success": successes / episodes, "swingup_time": None, "finish_time": finish,  # as a flight's metrics
+                "progress": passed / gates, "episodes": episodes, "duration": 10.0}
 
     assert tuning_objective(flight(5, 6.0, 3)) > tuning_objective(flight(5, 8.0, 3))  # the finish time counts
     assert tuning_objective(flight(5, 8.0, 3)) == pytest.approx(0.5 - 0.08 * 0.8 - 0.01 * 0.25)

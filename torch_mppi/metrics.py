@@ -248,7 +248,7 @@ PER_EPISODE = (
 MEANS = ("time_upright", "energy", "effort", "smoothness", "control_rate", "control_hf_share", "ess_share", "cost")
 
 
-#: the time of a task's success, by the key its metrics carry it under (the first found)
+#: the time of a task's success, by the key its metrics carry it under (the first that holds a value)
 TIME_KEYS = ("swingup_time", "arrival_time", "lap_time", "finish_time")
 
 
@@ -263,7 +263,7 @@ def tuning_objective(metrics: dict) -> float:
     """
     episodes = int(metrics.get("episodes") or 1)
     duration = float(metrics["duration"])
-    t = next((metrics[k] for k in TIME_KEYS if k in metrics), None)
+    t = next((metrics[k] for k in TIME_KEYS if metrics.get(k) is not None), None)
     t = duration if t is None or not math.isfinite(float(t)) else min(float(t), duration)
     progress = min(max(float(metrics.get("progress", 1.0)), 0.0), 1.0)
     return float(metrics["success"]) - (0.8 / episodes) * t / duration - (0.1 / episodes) * (1.0 - progress)
