@@ -81,6 +81,23 @@ def test_summary_lines():
     assert summary("acrobot", refused) == "acrobot: config_error: config error: x=1"
 
 
+def test_vehicle_summary_lines_name_their_task():
+    timing = {"status": "ok", "compute_ms_p50": 5.3, "realtime_factor": 1.9}
+    batch = dict(timing, episodes=20, successes=19, success_ci95=[0.76, 0.99], swingup_time=None)
+    lap = dict(batch, lap_time=21.44, violation_episodes=1)
+    assert summary("bicycle", lap).startswith("bicycle: 19/20 episodes lapped within the track (95% CI 76%-99%), "
+                                              "median lap 21.4 s, 1/20 off the track, 5.3 ms/step")  # fmt: skip
+    flight = dict(batch, finish_time=float("nan"), frame_episodes=0, successes=0, success_ci95=[0.0, 0.16])
+    assert summary("quadrotor", flight).startswith("quadrotor: 0/20 episodes through every gate (95% CI 0%-16%), "
+                                                   "0/20 touched a frame,")  # fmt: skip
+    drive = dict(timing, success=True, arrival_time=27.36)
+    assert summary("diff_drive", drive).startswith("diff_drive: success, at the goal from 27.4 s,")
+    crash = dict(timing, success=False, arrival_time=None, collided=True)
+    assert summary("diff_drive", crash).startswith("diff_drive: failure, a collision,")
+    short = dict(timing, success=False, finish_time=None, frame_hits=0, gates_passed=2)
+    assert summary("quadrotor", short).startswith("quadrotor: failure, 2 gates passed,")
+
+
 def test_the_slow_end_of_the_command_times():
     times = torch.full((1000,), 1e-3, dtype=torch.float64)
     times[-20:] = 8e-3  # 2% slow commands: the median hides them, the 99th percentile does not

@@ -264,49 +264,38 @@ def _ms(x: float) -> str:
     return f"{x:.0f}" if x >= 100 else f"{x:.1f}" if x >= 1 else f"{x:.2f}"
 
 
+#: the vehicles' summaries: the time's key, what a successful batch episode did, the time's name, the count of
+#: bad episodes and what they did, a single episode's success before its time, and why a single episode failed
+_VEHICLE_OUTCOMES = (
+    ("arrival_time", "reached the goal", "arrival", "collision_episodes", "with a collision", "at the goal from",
+     lambda m: "a collision" if m.get("collided") else "not at the goal"),
+    ("lap_time", "lapped within the track", "lap", "violation_episodes", "off the track", "a lap in",
+     lambda m: "off the track" if m.get("violations") else "no lap"),
+    ("finish_time", "through every gate", "finish", "frame_episodes", "touched a frame", "through every gate in",
+     lambda m: "a frame touched" if m.get("frame_hits") else f"{int(m.get('gates_passed') or 0)} gates passed"),
+)
+
+
 def summary(name: str, metrics: dict[str, Any]) -> str:
     """One line: ``acrobot: success, swing-up 3.2 s, 0.7 ms/step median (p99 1.3 ms, worst 4.1 ms), 14x real
     time, compiled in 14.2 s`` (or ``loaded from the compile cache``)."""
     if metrics.get("status") not in (None, "ok"):
         return f"{name}: {metrics['status']}: {metrics.get('error')}"
     t_up = metrics.get("swingup_time")
-    if "arrival_time" in metrics:  # a vehicle driving to a goal among obstacles
-        t_in, n = metrics.get("arrival_time"), metrics.get("episodes", 1)
+    task = next((v for v in _VEHICLE_OUTCOMES if v[0] in metrics), None)
+    if task is not None:  # a vehicle: to a goal among obstacles, round a track, through gates
+        key, done, when, bad_key, bad, alone, failed = task
+        t, n = metrics.get(key), metrics.get("episodes", 1)
         if n > 1:
             lo, hi = metrics["success_ci95"]
-            outcome = f"{metrics['successes']}/{n} episodes reached the goal (95% CI {lo:.0%}-{hi:.0%})"
-            if t_in is not None and math.isfinite(t_in):
-                outcome += f", median arrival {t_in:.1f} s"
-            outcome += f", {metrics['collision_episodes']}/{n} with a collision"
+            outcome = f"{metrics['successes']}/{n} episodes {done} (95% CI {lo:.0%}-{hi:.0%})"
+            if t is not None and math.isfinite(t):
+                outcome += f", median {when} {t:.1f} s"
+            outcome += f", {metrics[bad_key]}/{n} {bad}"
         elif metrics.get("success"):
-            outcome = f"success, at the goal from {t_in:.1f} s"
+            outcome = f"success, {alone} {t:.1f} s"
         else:
-            outcome = "failure, " + ("a collision" if metrics.get("collided") else "not at the goal")
-    elif "lap_time" in metrics:  # a car round a track
-        t_lap, n = metrics.get("lap_time"), metrics.get("episodes", 1)
-        if n > 1:
-            lo, hi = metrics["success_ci95"]
-            outcome = f"{metrics['successes']}/{n} episodes lapped within the track (95% CI {lo:.0%}-{hi:.0%})"
-            if t_lap is not None and math.isfinite(t_lap):
-                outcome += f", median lap {t_lap:.1f} s"
-            outcome += f", {metrics['violation_episodes']}/{n} off the track"
-        elif metrics.get("success"):
-            outcome = f"success, a lap in {t_lap:.1f} s"
-        else:
-            outcome = "failure, " + ("off the track" if metrics.get("violations") else "no lap")
-    elif "finish_time" in metrics:  # the quadrotor through gates
-        t_end, n = metrics.get("finish_time"), metrics.get("episodes", 1)
-        if n > 1:
-            lo, hi = metrics["success_ci95"]
-            outcome = f"{metrics['successes']}/{n} episodes through every gate (95% CI {lo:.0%}-{hi:.0%})"
-            if t_end is not None and math.isfinite(t_end):
-                outcome += f", median finish {t_end:.1f} s"
-            outcome += f", {metrics['frame_episodes']}/{n} touched a frame"
-        elif metrics.get("success"):
-            outcome = f"success, through every gate in {t_end:.1f} s"
-        else:
-            outcome = "failure, " + ("a frame touched" if metrics.get("frame_hits") else
-                                     f"{int(metrics.get('gates_passed') or 0)} gates passed")
+            outcome = "failure, " + failed(metrics)
     elif "reach_time" in metrics and metrics.get("episodes", 1) > 1:  # a batch of an arm's reaches
         n, t_in = metrics["episodes"], metrics.get("reach_time")
         lo, hi = metrics["success_ci95"]
