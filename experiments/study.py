@@ -44,7 +44,8 @@ def main() -> None:
     found = [m for _, m in rows if m]
     time_key = next((k for k in TIME_KEYS if any(m.get(k) is not None for m in found)), "swingup_time")
     with_progress = any("progress" in m for m in found)
-    head = ["trial", "objective", "success", f"median {time_key.replace('_', ' ')} (s)"]
+    time_name = {"swingup_time": "swing-up", "arrival_time": "arrival", "lap_time": "lap", "finish_time": "finish"}
+    head = ["trial", "objective", "success", f"median {time_name.get(time_key, time_key)} (s)"]
     head += ["share done"] if with_progress else []
     lines = [f"# Study `{name}`", "", f"{len(study.trials)} trials ({len(trials)} complete), sampler "
              f"{type(study.sampler).__name__}, direction {study.direction.name.lower()}; best trial "
