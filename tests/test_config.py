@@ -43,10 +43,13 @@ def test_every_option_composes_and_builds(group_option):
     if group == "tuned":  # a controller's preset for a system: CONTROLLER_SYSTEM, chosen by the two
         controller = next(c for c in options("controller") if option.startswith(f"{c}_"))
         rest = option.removeprefix(controller + "_")  # SYSTEM, or SYSTEM_VARIANT (chosen by name: tuned=...)
-        system = max((s for s in options("system") if rest == s or rest.startswith(f"{s}_")), key=len)
-        own = [f"controller={controller}", f"system={system}"]
-        if rest != system:  # a named variant, not the one chosen by controller and system
-            own.append(f"tuned={controller}_{rest}")
+        if _brings_a_task(option):  # a task's preset, named CONTROLLER_TASK_VARIANT: chosen by name alone
+            own = [f"controller={controller}", f"tuned={option}"]
+        else:
+            system = max((s for s in options("system") if rest == s or rest.startswith(f"{s}_")), key=len)
+            own = [f"controller={controller}", f"system={system}"]
+            if rest != system:  # a named variant, not the one chosen by controller and system
+                own.append(f"tuned={controller}_{rest}")
         option = None
     added = "+" if group in ADDED_GROUPS else ""  # groups outside config.yaml's defaults list: +task=, +benchmark=
     chosen = [] if option is None else [f"{added}{group}={option}"]
@@ -55,6 +58,21 @@ def test_every_option_composes_and_builds(group_option):
     assert built.controller.num_samples == 8
     assert built.x0.shape == ((cfg.sim.episodes,) if cfg.sim.episodes > 1 else ()) + (built.model.nx,)
     OmegaConf.to_yaml(cfg, resolve=True)  # every interpolation resolves
+
+
+def _brings_a_task(option: str) -> bool:
+    defaults = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "tuned" / f"{option}.yaml")).get("defaults") or []
+    return any(isinstance(d, dict) and "/task" in d for d in defaults)
+
+
+def test_a_tasks_tuned_preset_wins_over_its_task():
+    # +task= comes after every other default, so a preset that changes a task's own values brings its task
+    cfg = compose_cfg("controller=smooth_mppi", "tuned=smooth_mppi_gates_optuna")
+    assert cfg.system.name == "quadrotor" and cfg.cost.name == "gates"
+    assert cfg.controller.horizon == 10 and cfg.noise.gain == pytest.approx(0.2711)  # the task's horizon is 20
+    assert compose_cfg("+task=gates").controller.horizon == 20
+    with pytest.raises(Exception, match="task appears more than once"):
+        compose_cfg("+task=gates", "controller=smooth_mppi", "tuned=smooth_mppi_gates_optuna")
 
 
 @pytest.mark.parametrize("system", options("system"))
