@@ -75,6 +75,32 @@ def test_a_tasks_tuned_preset_wins_over_its_task():
         compose_cfg("+task=gates", "controller=smooth_mppi", "tuned=smooth_mppi_gates_optuna")
 
 
+def _leaves(node, prefix=""):
+    if not isinstance(node, dict):
+        return {prefix}
+    return set().union(*(_leaves(v, f"{prefix}.{k}" if prefix else str(k)) for k, v in node.items() if k != "defaults"))
+
+
+def _task_system(task: str) -> str | None:
+    defaults = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "task" / f"{task}.yaml")).get("defaults") or []
+    return next((d["override /system"] for d in defaults if isinstance(d, dict) and "override /system" in d), None)
+
+
+def test_no_task_sets_back_a_value_of_its_systems_tuned_presets():
+    # a system's preset sits before +task= in the defaults; a task setting the same key would silently win
+    for option in options("tuned"):
+        if _brings_a_task(option):
+            continue
+        preset = _leaves(OmegaConf.to_container(OmegaConf.load(CONF_DIR / "tuned" / f"{option}.yaml")))
+        controller = next(c for c in options("controller") if option.startswith(f"{c}_"))
+        rest = option.removeprefix(controller + "_")
+        system = max((s for s in options("system") if rest == s or rest.startswith(f"{s}_")), key=len)
+        for task in (t for t in options("task") if _task_system(t) == system):
+            own = _leaves(OmegaConf.to_container(OmegaConf.load(CONF_DIR / "task" / f"{task}.yaml")))
+            assert not preset & own, (f"+task={task} sets {sorted(preset & own)} back over tuned/{option}.yaml: "
+                                      "let the preset bring its task (defaults: - /task: NAME)")
+
+
 @pytest.mark.parametrize("system", options("system"))
 def test_defaults_follow_the_system(system):
     cfg = compose_cfg(f"system={system}")

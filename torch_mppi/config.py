@@ -223,7 +223,7 @@ class GaussianNoiseConfig:
     sigma: list[list[Any]] | None = None
     factor: list[list[Any]] | None = None  # Sigma = L L^T from L (nu x m), may be singular; replaces std
     scale: list[float] | None = None  # one factor per control: control i's std is std * scale[i]
-    gain: float = 1.0  # one number times the noise, whichever form it has: std and factor times gain, sigma times gain^2
+    gain: float = 1.0  # times the noise, whichever its form: std and factor times gain, sigma times gain^2
 
 
 #: controller arguments whose default in the app differs from the class's: the app's command is compiled (a
