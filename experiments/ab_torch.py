@@ -27,7 +27,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def child(samples: list[int], commands: int, threads: int) -> None:
     """Build, compile and time the command for each K; print one JSON line."""
     sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(ROOT / "experiments"))
     import torch
+    from benchmark_command import acrobot_command
 
     import torch_mppi as tm
     from torch_mppi.inductor import TESTED_ON, hooks_enabled
@@ -36,12 +38,7 @@ def child(samples: list[int], commands: int, threads: int) -> None:
     torch.set_num_threads(threads)
     out = {"torch": torch.__version__, "hooks": f"{len(hooks_enabled())} of {len(TESTED_ON)}", "rows": {}}
     for K in samples:
-        model = Acrobot(dtype=torch.float32)
-        ctrl = tm.MPPI(model, tm.swingup_cost(model), tm.GaussianNoise(1, std=3.0, dtype=torch.float32),
-                       num_samples=K, horizon=100, dt=0.01, integrator="euler", lambda_=1.0,
-                       temperature="absolute", information_cost=True, keep_nominal=False, keep_zero=True,
-                       compile=True)
-        x = model.hanging() + 0.1
+        ctrl, x = acrobot_command(tm, Acrobot, K)
         start = time.perf_counter()
         ctrl.command(x)
         first = time.perf_counter() - start

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import torch
+from benchmark_command import acrobot_command
 
 
 def load(path: Path):
@@ -32,16 +33,22 @@ def load(path: Path):
         sys.path.remove(str(path))
 
 
+def _callable(found):
+    """A compiled graph as stored by the engine: ``(graph, bound)`` (the tensors it reads, passed first), or the
+    graph alone (older checkouts)."""
+    if isinstance(found, tuple):
+        graph, bound = found
+        return lambda *inputs: graph(*bound, *inputs)
+    return found
+
+
 def make(tm, acrobot, K: int, stage: str):
-    model = acrobot(dtype=torch.float32)
-    ctrl = tm.MPPI(model, tm.swingup_cost(model), tm.GaussianNoise(1, std=3.0, dtype=torch.float32), num_samples=K,
-                   horizon=100, dt=0.01, integrator="euler", lambda_=1.0, temperature="absolute",
-                   information_cost=True, keep_nominal=False, keep_zero=True, compile=True)
-    x = model.hanging() + 0.1
+    ctrl, x = acrobot_command(tm, acrobot, K)
+    model = ctrl.model
     ctrl.command(x)
     if stage == "command":
         return lambda: ctrl.command(x)
-    graphs = ctrl.engine._graphs
+    graphs = {name: _callable(found) for name, found in ctrl.engine._graphs.items()}
     if stage == "advance":
         graph = next(g for name, g in graphs.items() if isinstance(name, tuple) and name[0] in ("advance", "rollout"))
         state, controls = torch.zeros(model.nx + 1, K), torch.randn(10, 1, K)

@@ -47,17 +47,13 @@ NOT_IN_A_COMMAND = ("gc_pause", "allocator", "compile_cache")  # (the allocator:
 
 
 def benchmark_command(samples: int):
-    """The benchmark's acrobot MPPI command (as ``experiments/ab_torch.py``'s), compiled, and its state."""
-    import torch
+    """The benchmark's acrobot MPPI command (:mod:`benchmark_command`), compiled, and its state."""
+    from benchmark_command import acrobot_command
 
     import torch_mppi as tm
     from torch_mppi.systems import Acrobot
 
-    model = Acrobot(dtype=torch.float32)
-    ctrl = tm.MPPI(model, tm.swingup_cost(model), tm.GaussianNoise(1, std=3.0, dtype=torch.float32),
-                   num_samples=samples, horizon=100, dt=0.01, integrator="euler", lambda_=1.0,
-                   temperature="absolute", information_cost=True, keep_nominal=False, keep_zero=True, compile=True)
-    return ctrl, model.hanging() + 0.1
+    return acrobot_command(tm, Acrobot, samples)
 
 
 def compile_child(samples: int, threads: int) -> None:
