@@ -340,6 +340,9 @@ COMPOSING = [
                                    "'num_sample'; did you mean controller.num_samples?"),  # added with +: build's
     (["noise.std=-1"], "config error: noise.std=-1.0 is not accepted: it must be a finite number > 0"),  # a scalar
     (["noise=colored", "noise.std=-1"], "config error: noise.std=-1.0 is not accepted: it must be a finite number > 0"),
+    (["+task=gates", "controller=smooth_mppi", "tuned=smooth_mppi_gates_optuna"],  # the preset brings its task
+     "config error: +task=gates and tuned=smooth_mppi_gates_optuna is not accepted: task is chosen twice, once by a "
+     "preset that brings it itself; give the preset alone (without +task=gates)"),
 ]
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -123,6 +124,14 @@ def refusal(err: BaseException, argv: Sequence[str], conf_dir: Path) -> str | No
         return _unparsed(err, argv)
     if not isinstance(err, ConfigCompositionException):
         return None
+    twice = re.match(r"(\w+) appears more than once in the final defaults list", str(err))
+    if twice:  # a group chosen on the command line and again by a preset that brings it (tuned=..._optuna)
+        group = twice.group(1)
+        given = [o for o in overrides_of(argv) if _key(o) == group]
+        presets = [o for o in overrides_of(argv) if _key(o) in ("tuned", "experiment", "tune")]
+        both = " and ".join([*given, *presets]) or group
+        return _line(f"{both} is not accepted: {group} is chosen twice, once by a preset that brings it itself; "
+                     f"give the preset alone" + (f" (without {', '.join(given)})" if given and presets else ""))
     cause = err.__cause__
     if isinstance(cause, ConfigAttributeError | ConfigKeyError) and cause.full_key:
         return _unknown_key(cause, argv, conf_dir)
