@@ -20,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import optuna  # noqa: E402
 
-from torch_mppi.metrics import TIME_KEYS  # noqa: E402
+from torch_mppi.benchmark import time_of  # noqa: E402
 
 
 def main() -> None:
@@ -42,10 +42,9 @@ def main() -> None:
         except (OSError, json.JSONDecodeError):
             rows.append((t, {}))
     found = [m for _, m in rows if m]
-    time_key = next((k for k in TIME_KEYS if any(m.get(k) is not None for m in found)), "swingup_time")
+    time_key, time_word = time_of(found[0]) if found else ("swingup_time", "swing-up")
     with_progress = any("progress" in m for m in found)
-    time_name = {"swingup_time": "swing-up", "arrival_time": "arrival", "lap_time": "lap", "finish_time": "finish"}
-    head = ["trial", "objective", "success", f"median {time_name.get(time_key, time_key)} (s)"]
+    head = ["trial", "objective", "success", f"median {time_word} (s)"]
     head += ["share done"] if with_progress else []
     lines = [f"# Study `{name}`", "", f"{len(study.trials)} trials ({len(trials)} complete), sampler "
              f"{type(study.sampler).__name__}, direction {study.direction.name.lower()}; best trial "

@@ -29,13 +29,13 @@ def test_one_more_success_outranks_any_swingup_time():
 def test_a_vehicle_task_is_ranked_by_its_own_time_then_by_its_progress():
     def flight(successes, finish, passed, episodes=10, gates=4):
         return {"success": successes / episodes, "swingup_time": None, "finish_time": finish,  # as a flight's metrics
-                "progress": passed / gates, "episodes": episodes, "duration": 10.0}
+                "frame_episodes": 0, "progress": passed / gates, "episodes": episodes, "duration": 10.0}
 
     assert tuning_objective(flight(5, 6.0, 3)) > tuning_objective(flight(5, 8.0, 3))  # the finish time counts
     assert tuning_objective(flight(5, 8.0, 3)) == pytest.approx(0.5 - 0.08 * 0.8 - 0.01 * 0.25)
     assert tuning_objective(flight(0, None, 2)) > tuning_objective(flight(0, None, 1))  # further, none through
     assert tuning_objective(flight(1, 9.9, 0.4)) > tuning_objective(flight(0, None, 3.9))  # a success outranks
-    lap = {"success": 1.0, "lap_time": 5.0, "episodes": 4, "duration": 10.0}
+    lap = {"success": 1.0, "lap_time": 5.0, "violation_episodes": 0, "episodes": 4, "duration": 10.0}
     assert tuning_objective(lap) == pytest.approx(1.0 - 0.2 * 0.5)
 
 

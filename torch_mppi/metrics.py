@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from torch_mppi.benchmark import time_of
 from torch_mppi.sim import Episode
 from torch_mppi.systems.base import ControlAffineSystem
 
@@ -248,22 +249,19 @@ PER_EPISODE = (
 MEANS = ("time_upright", "energy", "effort", "smoothness", "control_rate", "control_hf_share", "ess_share", "cost")
 
 
-#: the time of a task's success, by the key its metrics carry it under (the first that holds a value)
-TIME_KEYS = ("swingup_time", "arrival_time", "lap_time", "finish_time")
-
-
 def tuning_objective(metrics: dict) -> float:
     """One number to maximise when tuning (``objective=success`` in the app): the (strict) success rate first,
     then the task's time. ``success - (0.8 / E) * t / duration - (0.1 / E) * (1 - progress)`` with ``t`` the
-    median time of the successful episodes (the swing-up's, or a vehicle's arrival, lap or finish; ``duration``
-    when none succeeded), ``E`` the number of episodes and ``progress`` the mean share of the task done where
-    the task counts one (the gates passed; 1 otherwise): the two terms together stay below one episode's
-    share of the success rate (``1 / E``), so one more success always outranks any time or progress, and
-    between equal rates the faster (then the further) preset wins.
+    median time of the successful episodes (the swing-up's, or a vehicle's arrival, lap or finish, an arm's
+    reach: :func:`torch_mppi.benchmark.time_of`; ``duration`` when none succeeded), ``E`` the number of
+    episodes and ``progress`` the mean share of the task done where the task counts one (the gates passed; 1
+    otherwise): the two terms together stay below one episode's share of the success rate (``1 / E``), so one
+    more success always outranks any time or progress, and between equal rates the faster (then the further)
+    preset wins.
     """
     episodes = int(metrics.get("episodes") or 1)
     duration = float(metrics["duration"])
-    t = next((metrics[k] for k in TIME_KEYS if metrics.get(k) is not None), None)
+    t = metrics.get(time_of(metrics)[0])
     t = duration if t is None or not math.isfinite(float(t)) else min(float(t), duration)
     progress = min(max(float(metrics.get("progress", 1.0)), 0.0), 1.0)
     return float(metrics["success"]) - (0.8 / episodes) * t / duration - (0.1 / episodes) * (1.0 - progress)
