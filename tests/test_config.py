@@ -41,15 +41,14 @@ def test_every_option_composes_and_builds(group_option):
     if group == "cost" and option in vehicles:  # a vehicle's
         own = [f"system={vehicles[option]}"]
     if group == "tuned":  # a controller's preset for a system: CONTROLLER_SYSTEM, chosen by the two
-        controller = next(c for c in options("controller") if option.startswith(f"{c}_"))
-        rest = option.removeprefix(controller + "_")  # SYSTEM, or SYSTEM_VARIANT (chosen by name: tuned=...)
+        controller = _preset_controller(option)
         if _brings_a_task(option):  # a task's preset, named CONTROLLER_TASK_VARIANT: chosen by name alone
             own = [f"controller={controller}", f"tuned={option}"]
         else:
-            system = max((s for s in options("system") if rest == s or rest.startswith(f"{s}_")), key=len)
+            system = _preset_system(option)
             own = [f"controller={controller}", f"system={system}"]
-            if rest != system:  # a named variant, not the one chosen by controller and system
-                own.append(f"tuned={controller}_{rest}")
+            if option != f"{controller}_{system}":  # a named variant, not the one chosen by controller and system
+                own.append(f"tuned={option}")
         option = None
     added = "+" if group in ADDED_GROUPS else ""  # groups outside config.yaml's defaults list: +task=, +benchmark=
     chosen = [] if option is None else [f"{added}{group}={option}"]
@@ -58,6 +57,16 @@ def test_every_option_composes_and_builds(group_option):
     assert built.controller.num_samples == 8
     assert built.x0.shape == ((cfg.sim.episodes,) if cfg.sim.episodes > 1 else ()) + (built.model.nx,)
     OmegaConf.to_yaml(cfg, resolve=True)  # every interpolation resolves
+
+
+def _preset_controller(option: str) -> str:
+    return next(c for c in options("controller") if option.startswith(f"{c}_"))
+
+
+def _preset_system(option: str) -> str:
+    """The system of a preset named CONTROLLER_SYSTEM or CONTROLLER_SYSTEM_VARIANT (chosen by name: tuned=...)."""
+    rest = option.removeprefix(_preset_controller(option) + "_")
+    return max((s for s in options("system") if rest == s or rest.startswith(f"{s}_")), key=len)
 
 
 def _brings_a_task(option: str) -> bool:
@@ -92,9 +101,7 @@ def test_no_task_sets_back_a_value_of_its_systems_tuned_presets():
         if _brings_a_task(option):
             continue
         preset = _leaves(OmegaConf.to_container(OmegaConf.load(CONF_DIR / "tuned" / f"{option}.yaml")))
-        controller = next(c for c in options("controller") if option.startswith(f"{c}_"))
-        rest = option.removeprefix(controller + "_")
-        system = max((s for s in options("system") if rest == s or rest.startswith(f"{s}_")), key=len)
+        system = _preset_system(option)
         for task in (t for t in options("task") if _task_system(t) == system):
             own = _leaves(OmegaConf.to_container(OmegaConf.load(CONF_DIR / "task" / f"{task}.yaml")))
             assert not preset & own, (f"+task={task} sets {sorted(preset & own)} back over tuned/{option}.yaml: "
