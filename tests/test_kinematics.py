@@ -3,8 +3,9 @@ import math
 import pytest
 import torch
 
-from torch_mppi.kinematics import Kinematics, acrobot_urdf, cartpole_urdf, packaged_urdf, urdf_for
+from torch_mppi.kinematics import Kinematics
 from torch_mppi.systems import Acrobot, Arm7, CartPole, Pendulum, PlanarArm, TwoLinkArm
+from torch_mppi.urdfs import acrobot_urdf, cartpole_urdf, packaged_urdf, urdf_for
 
 F64 = torch.float64
 ATOL = 1e-6  # pytorch-kinematics parses URDF origins in float32: about 1e-7 relative on link lengths

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import torch
 
-from torch_mppi.kinematics import packaged_urdf
 from torch_mppi.systems import Acrobot
 from torch_mppi.systems.rigid_body import Arm7Torque, RigidBodySystem
+from torch_mppi.urdfs import packaged_urdf
 
 F64 = torch.float64
 MASSIVE = ("two_link_arm", "acrobot", "arm7_torque")  # the packaged URDFs with masses

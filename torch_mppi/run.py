@@ -38,22 +38,13 @@ with _process.without_collections():  # Hydra, OmegaConf and the app's modules l
     from omegaconf.errors import OmegaConfBaseException
 
     from torch_mppi import checkpoint, compile_cache, outputs, refusals
-    from torch_mppi.arm_metrics import aggregate_arm_reach, evaluate_arm_reach
     from torch_mppi.build import Built, ConfigError, build
     from torch_mppi.jobs import run_in_child
     from torch_mppi.learned import FitBar, learning_metrics, run_learning, save_learning
     from torch_mppi.metrics import aggregate, evaluate, tuning_objective
     from torch_mppi.report import parse_overrides, swept_keys
     from torch_mppi.sim import EpisodeStore, Observer, simulate
-    from torch_mppi.vehicle_metrics import (
-        aggregate_gates,
-        aggregate_navigation,
-        aggregate_race,
-        evaluate_gates,
-        evaluate_navigation,
-        evaluate_race,
-    )
-    from torch_mppi.worlds.spheres import Spheres
+    from torch_mppi.task_metrics import task_metrics
 
 
 def _conf_dir() -> Path:
@@ -212,14 +203,7 @@ def run(
     if built.x0.ndim > 1:  # a batch of episodes: the aggregate, and every episode's own metrics
         measured.update(aggregate(measured))
     metrics.update(outputs.jsonable(measured))
-    if cfg.cost.name == "reach":  # a URDF arm: success is reaching the target (and no contact), there is no swing-up
-        metrics.update(outputs.jsonable(reach_metrics(built, episode, cfg.cost)))
-    if cfg.cost.name == "navigation":  # a vehicle to a goal among obstacles: arrival and collisions, no swing-up
-        metrics.update(outputs.jsonable(navigation_metrics(built, episode, cfg.cost.tolerance)))
-    if cfg.cost.name in ("race", "costmap_track"):  # round a track: lap time and exits from it
-        metrics.update(outputs.jsonable(race_metrics(built, episode)))
-    if cfg.cost.name == "gates":  # the quadrotor through gates: the passages, the time and the frames touched
-        metrics.update(outputs.jsonable(gates_metrics(built, episode)))
+    metrics.update(outputs.jsonable(task_metrics(cfg.cost, built, episode)))  # a reach's, a vehicle's task
     metrics.update(
         status="diverged" if episode.diverged else "ok",
         duration=float(episode.time[-1]),
@@ -255,50 +239,6 @@ def run(
     log.info("%s", metrics["summary"])
     checkpoint.release()
     return metrics
-
-
-SWINGUP_ONLY = ("swingup_time", "swingup_time_ci95", "swingup_time_worst", "success_tip", "successes_tip",
-                "success_tip_ci95", "swingup_time_tip", "swingup_time_tip_ci95", "swingup_time_tip_worst", "angle_tol",
-                "velocity_tol", "time_upright")
-
-
-def reach_metrics(built: Built, episode, node) -> dict[str, Any]:
-    """:func:`~torch_mppi.arm_metrics.evaluate_arm_reach` at the cost's target, among its obstacles (if any),
-    aggregated over a batch; the swing-up entries are None (of a batch, all of :data:`SWINGUP_ONLY`)."""
-    target = torch.tensor(list(node.target), dtype=episode.states.dtype)
-    spheres = Spheres(OmegaConf.to_container(node.obstacles)) if node.get("obstacles") else None
-    found = evaluate_arm_reach(built.model, episode, target, node.tolerance, spheres)
-    if episode.states.ndim > 2:
-        return {**dict.fromkeys(SWINGUP_ONLY), **found, **aggregate_arm_reach(found)}
-    return {**dict.fromkeys(("swingup_time", "success_tip", "swingup_time_tip", "angle_tol", "velocity_tol")), **found}
-
-
-def navigation_metrics(built: Built, episode, tolerance: float) -> dict[str, Any]:
-    """:func:`~torch_mppi.metrics.evaluate_navigation` of the run's world (its cost's), aggregated over a batch;
-    the swing-up entries (:data:`SWINGUP_ONLY`) are None."""
-    cost = built.cost
-    found = evaluate_navigation(episode, cost.world, cost.goal, tolerance, cost.robot_radius)
-    if episode.states.ndim > 2:
-        found = {**found, **aggregate_navigation(found)}
-    return {**dict.fromkeys(SWINGUP_ONLY), **found}
-
-
-def race_metrics(built: Built, episode) -> dict[str, Any]:
-    """:func:`~torch_mppi.vehicle_metrics.evaluate_race` on the run's track, aggregated over a batch; the swing-up
-    entries are None."""
-    found = evaluate_race(episode, built.cost.track, built.cost.margin)
-    if episode.states.ndim > 2:
-        found = {**found, **aggregate_race(found)}
-    return {**dict.fromkeys(SWINGUP_ONLY), **found}
-
-
-def gates_metrics(built: Built, episode) -> dict[str, Any]:
-    """:func:`~torch_mppi.vehicle_metrics.evaluate_gates` of the run's gates, aggregated over a batch; the swing-up
-    entries are None."""
-    found = evaluate_gates(episode, built.cost.gates, built.cost.robot_radius)
-    if episode.states.ndim > 2:
-        found = {**found, **aggregate_gates(found)}
-    return {**dict.fromkeys(SWINGUP_ONLY), **found}
 
 
 class JobRefused(CompactHydraException):

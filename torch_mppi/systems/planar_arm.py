@@ -13,8 +13,9 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor
 
-from torch_mppi.kinematics import Kinematics, packaged_urdf
+from torch_mppi.kinematics import Kinematics
 from torch_mppi.systems.base import ControlAffineSystem
+from torch_mppi.urdfs import packaged_urdf
 
 
 class KinematicArm(ControlAffineSystem):

@@ -23,7 +23,6 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from torch_mppi.kinematics import packaged_urdf
 from torch_mppi.systems import spatial as sp
 from torch_mppi.systems.base import ControlAffineSystem, per_state
 from torch_mppi.systems.featherstone import (
@@ -36,6 +35,7 @@ from torch_mppi.systems.featherstone import (
     world_poses,
 )
 from torch_mppi.systems.urdf_tree import parameter_name, parse_tree
+from torch_mppi.urdfs import packaged_urdf
 
 GRAVITY = 9.81
 
