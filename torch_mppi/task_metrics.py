@@ -6,6 +6,7 @@ does not have, are None (:data:`SWINGUP_ONLY`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -26,14 +27,16 @@ from torch_mppi.worlds.spheres import Spheres
 def task_metrics(node: DictConfig, built: Any, episode: Any) -> dict[str, Any]:
     """The metrics of the task of cost ``node`` (``cfg.cost``) for the run ``built``
     (:class:`torch_mppi.build.Built`) and its ``episode``; ``{}`` for a swing-up or a quadratic cost."""
+    cost = built.cost
     if node.name == "reach":  # a URDF arm: success is reaching the target (and no contact), there is no swing-up
         return reach_metrics(built, episode, node)
-    if node.name == "navigation":  # a vehicle to a goal among obstacles: arrival and collisions, no swing-up
-        return navigation_metrics(built, episode, node.tolerance)
+    if node.name == "navigation":  # a vehicle to a goal among obstacles: arrival and collisions
+        found = evaluate_navigation(episode, cost.world, cost.goal, node.tolerance, cost.robot_radius)
+        return vehicle_metrics(found, aggregate_navigation, episode)
     if node.name in ("race", "costmap_track"):  # round a track: lap time and exits from it
-        return race_metrics(built, episode)
+        return vehicle_metrics(evaluate_race(episode, cost.track, cost.margin), aggregate_race, episode)
     if node.name == "gates":  # the quadrotor through gates: the passages, the time and the frames touched
-        return gates_metrics(built, episode)
+        return vehicle_metrics(evaluate_gates(episode, cost.gates, cost.robot_radius), aggregate_gates, episode)
     return {}
 
 
@@ -42,7 +45,7 @@ SWINGUP_ONLY = ("swingup_time", "swingup_time_ci95", "swingup_time_worst", "succ
                 "velocity_tol", "time_upright")
 
 
-def reach_metrics(built: Any, episode, node) -> dict[str, Any]:
+def reach_metrics(built: Any, episode: Any, node: DictConfig) -> dict[str, Any]:
     """:func:`~torch_mppi.arm_metrics.evaluate_arm_reach` at the cost's target, among its obstacles (if any),
     aggregated over a batch; the swing-up entries are None (of a batch, all of :data:`SWINGUP_ONLY`)."""
     target = torch.tensor(list(node.target), dtype=episode.states.dtype)
@@ -53,29 +56,9 @@ def reach_metrics(built: Any, episode, node) -> dict[str, Any]:
     return {**dict.fromkeys(("swingup_time", "success_tip", "swingup_time_tip", "angle_tol", "velocity_tol")), **found}
 
 
-def navigation_metrics(built: Any, episode, tolerance: float) -> dict[str, Any]:
-    """:func:`~torch_mppi.metrics.evaluate_navigation` of the run's world (its cost's), aggregated over a batch;
-    the swing-up entries (:data:`SWINGUP_ONLY`) are None."""
-    cost = built.cost
-    found = evaluate_navigation(episode, cost.world, cost.goal, tolerance, cost.robot_radius)
+def vehicle_metrics(found: dict[str, Any], aggregate: Callable[[dict], dict], episode: Any) -> dict[str, Any]:
+    """A vehicle's episode metrics ``found`` (:mod:`torch_mppi.vehicle_metrics`), with their ``aggregate`` over a
+    batch of episodes; the swing-up entries (:data:`SWINGUP_ONLY`) are None."""
     if episode.states.ndim > 2:
-        found = {**found, **aggregate_navigation(found)}
-    return {**dict.fromkeys(SWINGUP_ONLY), **found}
-
-
-def race_metrics(built: Any, episode) -> dict[str, Any]:
-    """:func:`~torch_mppi.vehicle_metrics.evaluate_race` on the run's track, aggregated over a batch; the swing-up
-    entries are None."""
-    found = evaluate_race(episode, built.cost.track, built.cost.margin)
-    if episode.states.ndim > 2:
-        found = {**found, **aggregate_race(found)}
-    return {**dict.fromkeys(SWINGUP_ONLY), **found}
-
-
-def gates_metrics(built: Any, episode) -> dict[str, Any]:
-    """:func:`~torch_mppi.vehicle_metrics.evaluate_gates` of the run's gates, aggregated over a batch; the swing-up
-    entries are None."""
-    found = evaluate_gates(episode, built.cost.gates, built.cost.robot_radius)
-    if episode.states.ndim > 2:
-        found = {**found, **aggregate_gates(found)}
+        found = {**found, **aggregate(found)}
     return {**dict.fromkeys(SWINGUP_ONLY), **found}
