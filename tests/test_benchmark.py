@@ -141,13 +141,31 @@ def test_samples_to_solve_is_the_smallest_k_at_95_percent(sweep):
     assert samples_to_solve(rows, keys)[("mppi", "acrobot20")] == 64.0  # 19/20 = 95% counts, 0/20 does not
 
 
-def test_a_sweep_without_a_controller_and_task_gets_no_benchmark(tmp_path):
-    sweep = tmp_path / "multirun"
-    (sweep / "0" / ".hydra").mkdir(parents=True)
-    OmegaConf.save(OmegaConf.create({"hydra": {"overrides": {"task": ["sim.seed=0"]}}}), sweep / "multirun.yaml")
-    OmegaConf.save(OmegaConf.create(["sim.seed=0"]), sweep / "0" / ".hydra" / "overrides.yaml")
-    (sweep / "0" / "metrics.json").write_text(json.dumps(ok(1, 1, 0.2, 1.0, 3.0, (3.0, 3.0))))
-    assert report(sweep)["benchmark"] == [] and not (sweep / "benchmark.md").exists()
+def test_a_sweep_of_neither_the_controller_nor_the_task_gets_the_jobs_own(tmp_path):
+    # a seed sweep of one controller on one task: a row per seed, the task's column named by the jobs' +task=
+    params = {"sim.seed": "0,1"}
+    jobs = [([f"sim.seed={s}", "+task=acrobot20"], {**ok(k, 20, lo, hi, 3.0, (2.5, 3.5)), "controller": "cem",
+                                                  "system": "acrobot"})
+            for s, k, lo, hi in [(0, 20, 0.839, 1.0), (1, 19, 0.764, 0.991)]]  # fmt: skip
+    sweep = _synthetic_sweep(tmp_path / "seeds", params, jobs)
+    result = report(sweep)
+    assert [p.name for p in result["benchmark"]] == ["benchmark.md", "benchmark_times.png"]
+    text = (sweep / "benchmark.md").read_text()
+    assert "| controller | sim.seed | acrobot20 |" in text
+    assert "| cem | 0 | success 20/20 [0.84-1.00] · swing-up 3.00 [2.50-3.50] s |" in text
+    assert "| cem | 1 | success 19/20 [0.76-0.99] · swing-up 3.00 [2.50-3.50] s |" in text
+    assert "2 jobs: 2 finished, 0 not finished, 0 missing." in text
+    # without a +task= (and from an earlier version's metrics, without the controller's name): the system, and "-"
+    bare = _synthetic_sweep(tmp_path / "bare", params, [([f"sim.seed={s}"], {**ok(1, 1, 0.2, 1.0, 3.0), "system":
+                                                                            "cartpole"}) for s in (0, 1)])
+    assert "| controller | sim.seed | cartpole |\n" in report(bare)["benchmark"][0].read_text()
+    assert "| - | 1 | success 1/1" in (bare / "benchmark.md").read_text()
+    # a sweep of the controller on one task: the task's column named by its system
+    ctrl = _synthetic_sweep(tmp_path / "ctrl", {"controller": "mppi,cem"}, [
+        ([f"controller={c}"], {**ok(1, 1, 0.2, 1.0, 3.0), "system": "pendulum", "controller": c})
+        for c in ("mppi", "cem")])
+    text = report(ctrl)["benchmark"][0].read_text()
+    assert "| controller | pendulum |" in text and "| mppi | success 1/1" in text and "| cem | success 1/1" in text
 
 
 def test_cell_of_an_arms_reach():

@@ -1,17 +1,17 @@
 """The benchmark layout of a sweep (``conf/benchmark/``): ``benchmark.md`` and its figures.
 
-A sweep that varies the controller and the task (``+task=`` or ``system=``) gets a controller x task table:
-each cell ``success k/n [lo-hi] · swing-up median [lo-hi] s`` (Wilson 95% interval of the success rate, and the
-bootstrap 95% interval of the median swing-up time over the successful episodes; a vehicle task's arrival or lap
-time instead, and its episodes with a collision or off the track: :data:`VEHICLE_ENTRIES`), one row per controller
-and per value of any other swept key; the header names the times its cells hold. Jobs that failed, and grid points
-without a job folder (missing), are listed under the table. Where ``controller.num_samples`` is swept: "samples to
-solve" (the smallest K whose success rate reaches 95%). Figures: ``benchmark_times.png`` (box plots of each task's
-times: swing-up, arrival or lap) always; success against a swept K, mass mismatch, control noise or delay
-(``sim.latency``: a fixed delay, or the mean of the delays a job measured) with the Wilson interval as a band
-(``benchmark_samples.png``, ``benchmark_mismatch.png``, ``benchmark_control_noise.png``, ``benchmark_latency.png``);
-a lambda x noise std success heatmap
-(``benchmark_sensitivity.png``). Used by :func:`torch_mppi.report.report`; the rows are
+Every sweep gets a controller x task table, its controllers and tasks the swept ones (``controller=``, ``+task=`` or
+``system=``) or, where it sweeps one or neither, the jobs' own (:func:`with_own_axes`): each cell ``success k/n
+[lo-hi] · swing-up median [lo-hi] s`` (Wilson 95% interval of the success rate, and the bootstrap 95% interval of
+the median swing-up time over the successful episodes; a vehicle task's arrival or lap time instead, and its
+episodes with a collision or off the track: :data:`VEHICLE_ENTRIES`), one row per controller and per value of any
+other swept key; the header names the times its cells hold. Jobs that failed, and grid points without a job folder
+(missing), are listed under the table. Where ``controller.num_samples`` is swept: "samples to solve" (the smallest K
+whose success rate reaches 95%). Figures: ``benchmark_times.png`` (box plots of each task's times: swing-up, arrival
+or lap) always; success against a swept K, mass mismatch, control noise or delay (``sim.latency``: a fixed delay, or
+the mean of the delays a job measured) with the Wilson interval as a band (``benchmark_samples.png``,
+``benchmark_mismatch.png``, ``benchmark_control_noise.png``, ``benchmark_latency.png``); a lambda x noise std
+success heatmap (``benchmark_sensitivity.png``). Used by :func:`torch_mppi.report.report`; the rows are
 :func:`torch_mppi.report.collect`'s.
 """
 
@@ -380,10 +380,33 @@ def plot_times(rows: list[dict[str, Any]], keys: list[str], out: Path) -> Path:
     return _save(fig, out / "benchmark_times.png")
 
 
+def with_own_axes(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, list[str]]
+                  ) -> tuple[list[dict[str, Any]], list[str], dict[str, list[str]]]:
+    """A sweep's rows, keys and grid with a controller and a task key where it sweeps neither: each job's own
+    (:data:`CONTROLLER_KEY` from its overrides, else from its ``metrics.json``; ``task`` from its ``+task=``
+    override, else its system's name), so that every sweep gets the controller x task table. Copies; the rows of
+    a sweep that varies both are returned as they are."""
+    add = ([] if CONTROLLER_KEY in keys else [CONTROLLER_KEY]) + ([] if task_key([CONTROLLER_KEY, *keys]) else ["task"])
+    if not add:
+        return rows, keys, grid
+
+    def own(row: dict[str, Any], key: str) -> str:
+        given = row["overrides"]
+        if key == CONTROLLER_KEY:
+            return str(given.get(CONTROLLER_KEY) or row.get("controller_name") or "-")
+        return str(given.get("task") or given.get("system") or row.get("system") or "-")
+
+    rows = [{**row, **{key: own(row, key) for key in add}} for row in rows]
+    grid = {**grid, **{key: list(dict.fromkeys(row[key] for row in rows)) for key in add}}
+    return rows, [*keys, *add], grid
+
+
 def write(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, list[str]], out: Path) -> list[Path]:
-    """The benchmark's files for a sweep that varies the controller and the task (else nothing)."""
-    if not rows or task_key(keys) is None:
+    """The benchmark's files of a sweep: its controllers x its tasks, each the swept one or the jobs' own
+    (:func:`with_own_axes`)."""
+    if not rows:
         return []
+    rows, keys, grid = with_own_axes(rows, keys, grid)
     written = [write_markdown(rows, keys, grid, out), plot_times(rows, keys, out)]
     written += [plot_curve(rows, keys, key, out) for key in CURVE_KEYS if key in keys]
     if all(key in keys for key in HEATMAP_KEYS):

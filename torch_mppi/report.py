@@ -40,7 +40,8 @@ DETAILS = ("episodes", "successes", "success_ci95", "swingup_time_ci95", "succes
            "swingup_time_tip_ci95", "angle_tol", "velocity_tol", "per_episode", "compile_seconds",
            "arrival_time", "arrival_time_ci95", "collision_episodes", "lap_time", "lap_time_ci95",
            "violation_episodes", "finish_time", "finish_time_ci95",
-           "frame_episodes", "reach_time", "reach_time_ci95")  # (a vehicle's or an arm's: benchmark.VEHICLE_ENTRIES)
+           "frame_episodes", "reach_time", "reach_time_ci95",  # (a vehicle's or an arm's: benchmark.VEHICLE_ENTRIES)
+           "system")  # (the task of a sweep that sweeps none: benchmark.with_own_axes)
 MAX_CATEGORIES = 8  # a numeric key with more distinct values than this is plotted in BINS bins of its values
 BINS = 6
 
@@ -147,7 +148,19 @@ def load_job(sweep_dir: Path, job: Path) -> dict[str, Any]:
             row["status"] = "interrupted" if status == "interrupted" else "failed"
             row["error"] = metrics.get("error") or f"status {status!r}"
     row.update({name: metrics.get(name) for name in (*METRICS, *DETAILS)})
+    row["controller_name"] = metrics.get("controller") or _composed(job, "controller.name")  # (its own name)
+    row["system"] = row["system"] or _composed(job, "system.name")
     return row
+
+
+def _composed(job: Path, key: str) -> Any:
+    """``key`` of the job's composed config (``.hydra/config.yaml``), or None: what a job of an earlier version
+    did not write into its ``metrics.json``."""
+    path = job / ".hydra" / "config.yaml"
+    try:
+        return OmegaConf.select(OmegaConf.load(path), key, default=None) if path.is_file() else None
+    except Exception:  # noqa: BLE001 - an unreadable config names nothing
+        return None
 
 
 def collect(sweep_dir: Path) -> tuple[list[dict[str, Any]], list[str]]:

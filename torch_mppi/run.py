@@ -128,6 +128,7 @@ def run(
     metrics: dict[str, Any] = {
         "status": "running",
         "system": cfg.system.name,
+        "controller": cfg.controller.name,
         "overrides": given,
         "swept": {k: v for k, v in given.items() if k in set(swept)},
         "override_dirname": ",".join(overrides) if override_dirname is None else override_dirname,
