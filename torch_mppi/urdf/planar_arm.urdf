@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- A 3-link planar arm for torch_mppi (kinematic, joint-velocity controlled).
-     Frames follow torch_mppi/kinematics.py: the plane of motion (x right, y up) is the world's x-z plane,
+     Frames follow torch_mppi/urdfs.py: the plane of motion (x right, y up) is the world's x-z plane,
      every joint turns about the world's -y axis (counter-clockwise in the plane), and at zero angles the
      arm points along +x. Link lengths 0.5, 0.4, 0.3 m; the end effector is the link "tip". -->
 <robot name="planar_arm">
