@@ -15,6 +15,7 @@ import re
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, fields, is_dataclass
+from pathlib import Path
 from typing import Any
 
 import torch
@@ -28,6 +29,7 @@ from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState, reach_cost,
 from torch_mppi.latency import as_latency
 from torch_mppi.noise import ColoredNoise, GaussianNoise
 from torch_mppi.systems import ControlAffineSystem, KinematicArm, RigidBodySystem
+from torch_mppi.urdfs import packaged_urdf
 from torch_mppi.worlds.spheres import ArmCollisionCost, Spheres
 
 
@@ -140,10 +142,11 @@ def build_system(cfg: DictConfig, device: torch.device, dtype: torch.dtype) -> C
     cls = SYSTEMS[name]
     if issubclass(cls, RigidBodySystem):
         bounds = [list(b) if OmegaConf.is_list(b) else b for b in (node.u_max, node.u_min)]
+        own = build_urdf_arguments(node) if cls is RigidBodySystem else {}
         with keyed("system", node.keys()):
             home = None if node.home is None else list(node.home)
             return cls(u_max=bounds[0], u_min=bounds[1], home=home, armature=node.armature,
-                       gravity_compensation=node.gravity_compensation, dtype=dtype, device=device)
+                       gravity_compensation=node.gravity_compensation, dtype=dtype, device=device, **own)
     if issubclass(cls, KinematicArm):
         with keyed("system", node.keys()):
             home = None if node.home is None else list(node.home)
@@ -152,6 +155,28 @@ def build_system(cfg: DictConfig, device: torch.device, dtype: torch.dtype) -> C
     bounds = [list(b) if OmegaConf.is_list(b) else b for b in (node.u_max, node.u_min)]  # one per control, or one
     with keyed("system", node.keys(), {f"{cls.__name__} parameter ": ""}):
         return cls(u_max=bounds[0], u_min=bounds[1], dtype=dtype, device=device, **params)
+
+
+def build_urdf_arguments(node: DictConfig) -> dict[str, Any]:
+    """``system=urdf``'s robot: the URDF's text from ``system.urdf`` (a ``.urdf`` file's path, or a packaged name),
+    its ``actuated`` joints, ``end_link`` and ``upright`` pose, as :class:`RigidBodySystem`'s arguments."""
+    given = str(node.urdf)
+    path = Path(given).expanduser()
+    if path.suffix == ".urdf" or path.is_file():
+        try:
+            text = path.read_text()
+        except OSError as err:
+            raise _error(f"system.urdf={given} is not accepted: {err.strerror or err} ({path.resolve()}); "
+                         "a readable .urdf file's path, or a packaged name, is accepted") from err
+    else:
+        try:
+            text = packaged_urdf(given)
+        except ValueError as err:
+            raise _error(f"system.urdf={given} is not accepted: it is neither a file nor a packaged URDF ({err}); "
+                         "a .urdf file's path is accepted") from err
+    actuated = None if node.actuated is None else list(node.actuated)
+    upright = None if node.upright is None else list(node.upright)
+    return {"urdf": text, "actuated": actuated, "end_link": node.end_link, "upright": upright}
 
 
 #: a vehicle's (or the quadrotor's) cost.name and the function that builds its world and cost (torch_mppi.build_world)

@@ -130,7 +130,7 @@ def build_plant(cfg: DictConfig, plant: ControlAffineSystem, learning: Any = Non
         raise _error(f"plant.integrator={node.integrator!r} is not accepted: {', '.join(twin.INTEGRATORS)} are")
     if not twin.supports(plant):
         raise _error(f"plant=mujoco is not accepted for system={cfg.system.name}: MuJoCo twins exist for cartpole, "
-                     "acrobot, two_link_arm and arm7_torque (a URDF's rigid-body system); plant=model is")
+                     "acrobot, two_link_arm, arm7_torque and urdf (a URDF's rigid-body system); plant=model is")
     if learning is not None:
         raise _error("plant=mujoco is not accepted with model=learned: the seed transitions come from the model's "
                      "equations; plant=model is")

@@ -51,6 +51,7 @@ SYSTEMS: dict[str, type[ControlAffineSystem]] = {
     "planar_arm": PlanarArm,
     "arm7": Arm7,
     "arm7_torque": Arm7Torque,
+    "urdf": RigidBodySystem,  # any robot from its URDF file (system.urdf=PATH)
     "diff_drive": DiffDrive,
     "diff_drive_wheels": DiffDriveWheels,
     "bicycle": KinematicBicycle,
@@ -66,11 +67,19 @@ def _system_schema(name: str, system: type[ControlAffineSystem]) -> type:
     """``name``, ``u_max``, ``u_min`` and one float per physical parameter, defaulting to the core's values.
 
     A URDF arm has no physical parameters: ``u_max`` (None: the URDF's joint-velocity limits) and ``home``
-    (its start, None: the arm's own home pose).
+    (its start, None: the arm's own home pose); ``system=urdf`` adds the robot's ``urdf`` (a file's path), its
+    ``actuated`` joints, its ``end_link`` and its ``upright`` pose.
     """
     if issubclass(system, RigidBodySystem):  # a URDF's masses are not fields: sim.mismatch varies them all
-        fields = [
-            ("name", str, field(default=name)),
+        fields = [("name", str, field(default=name))]
+        if system is RigidBodySystem:  # system=urdf: the robot's file and what it does not say
+            fields += [
+                ("urdf", str, field(default="acrobot")),  # a path to a .urdf file, or a packaged URDF's name
+                ("actuated", list[str] | None, field(default=None)),  # None: every joint with a <limit effort> > 0
+                ("end_link", str | None, field(default=None)),  # None: "tip" if there is one, else the last joint's
+                ("upright", list[float] | None, field(default=None)),  # the goal's joint positions; None: home
+            ]
+        fields += [
             ("u_max", Any, field(default=None)),  # a number or one per actuated joint; None: the URDF's efforts
             ("u_min", Any, field(default=None)),
             ("home", list[float] | None, field(default=None)),
