@@ -13,7 +13,8 @@ from hydra_util import REPO, compose_cfg, env
 from omegaconf import OmegaConf
 
 from torch_mppi.benchmark import cell, legend, samples_to_solve, task_times
-from torch_mppi.report import collect, report, sweep_grid
+from torch_mppi.report import report
+from torch_mppi.sweeps import collect, sweep_grid
 
 PARAMS = {"controller": "mppi,cem", "+task": "cartpole,acrobot20", "controller.num_samples": "32,64"}
 

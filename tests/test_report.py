@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from torch_mppi.report import bins, by_value, collect, main, report, short, succeeded, success_bars, swept_keys
+from torch_mppi.report import bins, by_value, main, report, short, succeeded, success_bars
+from torch_mppi.sweeps import collect, swept_keys
 
 SWEEP = ["controller.lambda_=0.1,1", "sim.seed=range(2)", "controller.num_samples=32"]
 

@@ -12,7 +12,7 @@ or lap) always; success against a swept K, mass mismatch, control noise or delay
 the mean of the delays a job measured) with the Wilson interval as a band (``benchmark_samples.png``,
 ``benchmark_mismatch.png``, ``benchmark_control_noise.png``, ``benchmark_latency.png``); a lambda x noise std
 success heatmap (``benchmark_sensitivity.png``). Used by :func:`torch_mppi.report.report`; the rows are
-:func:`torch_mppi.report.collect`'s.
+:func:`torch_mppi.sweeps.collect`'s.
 """
 
 from __future__ import annotations

@@ -42,8 +42,8 @@ with _process.without_collections():  # Hydra, OmegaConf and the app's modules l
     from torch_mppi.jobs import run_in_child
     from torch_mppi.learned import FitBar, learning_metrics, run_learning, save_learning
     from torch_mppi.metrics import aggregate, evaluate, tuning_objective
-    from torch_mppi.report import parse_overrides, swept_keys
     from torch_mppi.sim import EpisodeStore, Observer, simulate
+    from torch_mppi.sweeps import parse_overrides, swept_keys
     from torch_mppi.task_metrics import task_metrics
 
 
