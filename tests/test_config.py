@@ -40,6 +40,8 @@ def test_every_option_composes_and_builds(group_option):
     vehicles = {"navigation": "diff_drive", "race": "bicycle", "costmap_track": "diff_drive", "gates": "quadrotor"}
     if group == "cost" and option in vehicles:  # a vehicle's
         own = [f"system={vehicles[option]}"]
+    if group == "cost" and option == "function":  # one's own function, by its import path (tests/own_functions.py)
+        own = ["cost.running=own_functions.pendulum_upright"]
     if group == "tuned":  # a controller's preset for a system: CONTROLLER_SYSTEM, chosen by the two
         controller = _preset_controller(option)
         if _brings_a_task(option):  # a task's preset, named CONTROLLER_TASK_VARIANT: chosen by name alone

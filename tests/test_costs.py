@@ -162,3 +162,54 @@ def test_a_plain_function_cost_compiles_to_the_eager_numbers(system, monkeypatch
                  horizon=3, dt=0.02, integrator="euler", seed=5)
     eager.command(model.hanging() + 0.1)
     torch.testing.assert_close(ctrl.plan, eager.plan, rtol=1e-9, atol=1e-9)
+
+
+# -- cost=function: one's own functions by import path, in the app ----------------------------------------------
+def test_the_app_builds_a_cost_of_ones_own_functions():
+    import own_functions
+    from hydra_util import compose_cfg
+
+    from torch_mppi.build import build
+
+    built = build(compose_cfg("system=pendulum", "cost=function", "cost.running=own_functions.pendulum_upright",
+                              "cost.terminal=own_functions.pendulum_terminal", "dtype=float64"))
+    cost = built.cost
+    assert isinstance(cost, FunctionCost) and cost.running_fn is own_functions.pendulum_upright
+    x = torch.randn(5, 2, dtype=torch.float64, generator=torch.Generator().manual_seed(2))
+    u = torch.randn(5, 1, dtype=torch.float64, generator=torch.Generator().manual_seed(3))
+    torch.testing.assert_close(cost.running(x, u), own_functions.pendulum_upright(x, u))
+    torch.testing.assert_close(cost.terminal(x), own_functions.pendulum_terminal(x))
+    only_terminal = build(compose_cfg("system=pendulum", "cost=function",
+                                      "cost.terminal=own_functions.pendulum_terminal")).cost
+    assert not only_terminal.has("running") and only_terminal.has("terminal")
+
+
+@pytest.mark.parametrize("overrides, says", [
+    ([], "cost.running=None is not accepted with cost=function: the import path of q(x, u) -> (...)"),
+    (["cost.running=no_such_module.q"], "cost.running=no_such_module.q is not accepted: "),
+    (["cost.running=own_functions.NOT_CALLABLE"], "cost.running=own_functions.NOT_CALLABLE is not accepted: "),
+    (["cost.running=own_functions.wrong_shape"],
+     "cost.running=own_functions.wrong_shape is not accepted: at the start state ValueError: "),
+    (["cost.running=own_functions.raises"], "cost.running=own_functions.raises is not accepted: at the start state "
+                                            "RuntimeError: a cost that cannot be evaluated"),
+])
+def test_cost_function_refuses_in_one_line_before_any_rollout(overrides, says):
+    from hydra_util import compose_cfg
+
+    from torch_mppi.build import ConfigError, build
+
+    with pytest.raises(ConfigError) as err:
+        build(compose_cfg("system=pendulum", "cost=function", *overrides))
+    assert str(err.value).startswith("config error: " + says) and "\n" not in str(err.value), str(err.value)
+
+
+@pytest.mark.slow
+def test_the_app_swings_the_pendulum_up_with_ones_own_cost_compiled(tmp_path):
+    from hydra_util import compose_cfg
+
+    from torch_mppi.run import run
+
+    m = run(compose_cfg("system=pendulum", "cost=function", "cost.running=own_functions.pendulum_upright",
+                        "cost.terminal=own_functions.pendulum_terminal", "controller.compile=true", "progress=false",
+                        "recording.enabled=false", "threads=1"), tmp_path)
+    assert m["status"] == "ok" and m["compiled"] and m["success"] and m["swingup_time"] < 4.0

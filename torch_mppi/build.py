@@ -2,9 +2,9 @@
 
 :func:`build` constructs the system, the plant, the cost, the noise and the controller, in that order (the closed
 loop's part in :mod:`torch_mppi.build_sim`, a learned or randomised model in :mod:`torch_mppi.build_models`, a
-vehicle's world in :mod:`torch_mppi.build_world`, the memory a command needs in :mod:`torch_mppi.build_memory`); a
-value the core refuses (each core constructor raises a ``ValueError`` naming its parameter) is re-worded into one
-line that names the config key:
+vehicle's world in :mod:`torch_mppi.build_world`, the cost in :mod:`torch_mppi.build_costs`, the memory a command
+needs in :mod:`torch_mppi.build_memory`); a value the core refuses (each core constructor raises a ``ValueError``
+naming its parameter) is re-worded into one line that names the config key:
 ``config error: controller.lambda_=-1.0 is not accepted: it must be ...``.
 """
 
@@ -23,15 +23,13 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from torch_mppi import _checks
-from torch_mppi.build_world import NavigationError, build_costmap_track, build_gates, build_navigation, build_race
 from torch_mppi.config import DEVICES, DTYPES, OBJECTIVES, SYSTEMS
 from torch_mppi.controllers import CONTROLLERS, SamplingController
-from torch_mppi.costs import ControlQuadratic, Cost, QuadraticState, reach_cost, swingup_cost
+from torch_mppi.costs import Cost
 from torch_mppi.latency import as_latency
 from torch_mppi.noise import ColoredNoise, GaussianNoise
 from torch_mppi.systems import ControlAffineSystem, KinematicArm, RigidBodySystem
 from torch_mppi.urdfs import packaged_urdf
-from torch_mppi.worlds.spheres import ArmCollisionCost, Spheres
 
 
 # -- errors -----------------------------------------------------------------------------------------
@@ -180,74 +178,6 @@ def build_urdf_arguments(node: DictConfig) -> dict[str, Any]:
     return {"urdf": text, "actuated": actuated, "end_link": node.end_link, "upright": upright}
 
 
-#: a vehicle's (or the quadrotor's) cost.name and the function that builds its world and cost (torch_mppi.build_world)
-VEHICLE_COSTS = {"navigation": build_navigation, "race": build_race, "costmap_track": build_costmap_track,
-                 "gates": build_gates}
-
-
-def build_cost(cfg: DictConfig, model: ControlAffineSystem) -> Cost:
-    """``cost.name``: ``swingup`` (:func:`swingup_cost`) or ``quadratic``."""
-    node = cfg.cost
-    nx, states = model.nx, ", ".join(model.state_names)
-    with keyed("cost", ("name",)):
-        name = _checks.one_of("name", node.name, ("swingup", "quadratic", "reach", *VEHICLE_COSTS))
-    if name in VEHICLE_COSTS:  # a vehicle among obstacles or on a track (torch_mppi.build_world)
-        try:
-            return VEHICLE_COSTS[name](cfg, model)
-        except NavigationError as err:
-            raise _error(str(err)) from err
-    if name == "reach":
-        return build_reach_cost(node, model, cfg.system.name)
-    with keyed("cost", node.keys()):
-        for key in ("energy", "tip", "control"):
-            if key in node:
-                _checks.nonnegative(key, node[key])
-        if name == "swingup":
-            lqr_q = _weights("cost.lqr_q", node.lqr_q, nx, f"one per state {states}")
-            state = _weights("cost.state", node.state, nx, f"one per state {states}")
-            _checks.positive("lqr_r", node.lqr_r)
-            _checks.positive("cap", node.cap)
-            return swingup_cost(model, node.energy, node.tip, node.control, lqr_q, node.lqr_r, node.cap, state)
-        default = [1.0 if i in model.velocity_index else 10.0 for i in range(nx)]
-        state = _weights("cost.state", node.state, nx, f"one per state {states}") or default
-        terminal = _weights("cost.terminal", node.terminal, nx, f"one per state {states}")
-        wrap = node.get("wrap", True)
-        cost = QuadraticState(model, state, wrap=wrap)
-        if node.control > 0:
-            cost = cost + ControlQuadratic(model.nu, 2.0 * node.control, model.dtype, model.device)
-        return cost + QuadraticState(model, terminal, stage="terminal", wrap=wrap) if terminal is not None else cost
-
-
-def build_reach_cost(node: DictConfig, model: ControlAffineSystem, system: str) -> Cost:
-    """``cost.name=reach``: :func:`reach_cost` of a URDF arm; a torque-controlled arm's among spherical
-    ``obstacles`` with ``collision`` times the links' soft contact cost (:class:`ArmCollisionCost`)."""
-    if not isinstance(model, (KinematicArm, RigidBodySystem)):
-        arms = ", ".join(n for n, c in SYSTEMS.items() if issubclass(c, (KinematicArm, RigidBodySystem)))
-        raise _error(f"cost.name='reach' is not accepted with system={system}: a URDF arm ({arms}) is")
-    target = list(node.target)
-    if len(target) not in (2, 3) or not all(math.isfinite(v) for v in target):
-        raise _error(f"cost.target={target} is not accepted: 2 (plane x, y) or 3 (world x, y, z) finite numbers are")
-    with keyed("cost", node.keys()):
-        for key in ("terminal", "control", "limits"):
-            _checks.nonnegative(key, node[key])
-        _checks.positive("tolerance", node.tolerance)
-        _checks.nonnegative("velocity", node.velocity)
-        _checks.nonnegative("running", node.running)
-        cost = reach_cost(model, target, node.terminal, node.control, node.limits, node.velocity, node.running,
-                          node.distance)
-    if not node.obstacles:
-        return cost
-    if not isinstance(model, RigidBodySystem):
-        torque = ", ".join(n for n, c in SYSTEMS.items() if issubclass(c, RigidBodySystem))
-        raise _error(f"cost.obstacles={OmegaConf.to_container(node.obstacles)} is not accepted with system={system}: "
-                     f"an arm with the collision shapes of its URDF ({torque}) is")
-    with keyed("cost", node.keys()):
-        _checks.nonnegative("collision", node.collision)
-        _checks.positive("margin", node.margin)
-        spheres = Spheres(OmegaConf.to_container(node.obstacles))
-    return cost + node.collision * ArmCollisionCost(model, spheres, margin=node.margin)
-
-
 FOOTER_MAX_STEPS = 20_000  # recording.footer=auto: a footer for episodes of at most this many control steps
 
 
@@ -362,15 +292,16 @@ def build(cfg: DictConfig) -> Built:
     Raises:
         ConfigError: the first value that is not accepted, as one line naming its key.
     """
+    from torch_mppi.build_costs import build_cost  # (these modules are built on this one's keyed and errors)
+    from torch_mppi.build_memory import check_memory
+    from torch_mppi.build_models import build_model, build_risk
+    from torch_mppi.build_sim import build_plant, build_sim, build_success
+
     refuse_unknown_keys(cfg)
     device, dtype = resolve_device(cfg)
     model = build_system(cfg, device, dtype)
     cost = build_cost(cfg, model)
     noise = build_noise(cfg, model)
-    from torch_mppi.build_memory import check_memory  # (these built on this module's keyed and errors)
-    from torch_mppi.build_models import build_model, build_risk
-    from torch_mppi.build_sim import build_plant, build_sim, build_success
-
     plant, x0, sim = build_sim(cfg, model)
     success = build_success(cfg)
     check_memory(cfg, model)

@@ -16,6 +16,7 @@ from omegaconf import MISSING
 
 from torch_mppi.config_costs import (
     CostmapTrackCostConfig,
+    FunctionCostConfig,
     GatesCostConfig,
     NavigationCostConfig,
     QuadraticCostConfig,
@@ -327,6 +328,7 @@ def register() -> None:
     cs.store(group="schema/cost", name="race", node=RaceCostConfig)
     cs.store(group="schema/cost", name="costmap_track", node=CostmapTrackCostConfig)
     cs.store(group="schema/cost", name="gates", node=GatesCostConfig)
+    cs.store(group="schema/cost", name="function", node=FunctionCostConfig)
     cs.store(group="schema/noise", name="gaussian", node=GaussianNoiseConfig)
     cs.store(group="schema/noise", name="colored", node=ColoredNoiseConfig)
     for name, schema in CONTROLLER_SCHEMAS.items():

@@ -153,3 +153,14 @@ class GatesCostConfig:
     rates: float = 5.0
     control: float = 0.1
     progress: float = 1.0
+
+
+@dataclass
+class FunctionCostConfig:
+    """:class:`torch_mppi.costs.FunctionCost` of one's own plain functions, each named by its import path
+    (``package.module.function``, importable where the app runs: installed, or on ``PYTHONPATH``): ``running``
+    ``q(x, u) -> (...)`` and ``terminal`` ``phi(x) -> (...)``, either may be None (not both)."""
+
+    name: str = "function"
+    running: str | None = None
+    terminal: str | None = None
