@@ -382,10 +382,10 @@ def plot_times(rows: list[dict[str, Any]], keys: list[str], out: Path) -> Path:
 
 def with_own_axes(rows: list[dict[str, Any]], keys: list[str], grid: dict[str, list[str]]
                   ) -> tuple[list[dict[str, Any]], list[str], dict[str, list[str]]]:
-    """A sweep's rows, keys and grid with a controller and a task key where it sweeps neither: each job's own
-    (:data:`CONTROLLER_KEY` from its overrides, else from its ``metrics.json``; ``task`` from its ``+task=``
-    override, else its system's name), so that every sweep gets the controller x task table. Copies; the rows of
-    a sweep that varies both are returned as they are."""
+    """A sweep's rows, keys and grid with the controller key and a task key added where it does not sweep them: each
+    job's own (:data:`CONTROLLER_KEY` from its overrides, else its ``metrics.json``'s or composed config's name;
+    ``task`` from its ``+task=`` override, else its system's name), so that every sweep gets the controller x task
+    table. Copies; the rows of a sweep that varies both are returned as they are."""
     add = ([] if CONTROLLER_KEY in keys else [CONTROLLER_KEY]) + ([] if task_key([CONTROLLER_KEY, *keys]) else ["task"])
     if not add:
         return rows, keys, grid
