@@ -373,6 +373,7 @@ def test_system_urdf_builds_the_robot_of_its_file(tmp_path):
     model = built.model
     assert type(model) is RigidBodySystem and model.joint_names == ("shoulder", "elbow") and model.nu == 1
     assert model.urdf == own.urdf and model.end_link == "tip"
+    assert built.name == "acrobot_b (urdf)"  # the summary line and progress bar name the file's robot
     x = torch.randn(64, 4, dtype=torch.float64, generator=torch.Generator().manual_seed(5))
     u = torch.randn(64, 1, dtype=torch.float64, generator=torch.Generator().manual_seed(6))
     torch.testing.assert_close(model.dynamics(x, u), own.dynamics(x, u), rtol=1e-12, atol=1e-12)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
+import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, fields, is_dataclass
@@ -89,7 +90,7 @@ class Built:
     controller: SamplingController
     x0: torch.Tensor  # (nx,)
     sim: dict[str, Any]  # keyword arguments of torch_mppi.sim.simulate
-    name: str  # the system's name
+    name: str  # the system's name (system=urdf: the robot's, from its file)
     recording: dict[str, Any] | None = None  # keyword arguments of torch_mppi.recording.Recorder; None: off
     success: dict[str, float] = field(default_factory=dict)  # the tolerances of torch_mppi.metrics.evaluate
     learning: Any = None  # model=learned: the network and its fitting (torch_mppi.learned.LearningSetup)
@@ -313,4 +314,7 @@ def build(cfg: DictConfig) -> Built:
                      "under two controls; sim.latency=0 is")
     plant = build_plant(cfg, plant, learning)
     recording = build_recording(cfg)
-    return Built(model, plant, cost, noise, controller, x0, sim, cfg.system.name, recording, success, learning)
+    name = cfg.system.name
+    if name == "urdf":  # the robot's own name, as its file gives it
+        name = f"{ET.fromstring(model.urdf).get('name') or 'robot'} (urdf)"
+    return Built(model, plant, cost, noise, controller, x0, sim, name, recording, success, learning)
