@@ -17,7 +17,6 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, fields, is_dataclass
-from pathlib import Path
 from typing import Any
 
 import torch
@@ -30,7 +29,6 @@ from torch_mppi.costs import Cost
 from torch_mppi.latency import as_latency
 from torch_mppi.noise import ColoredNoise, GaussianNoise
 from torch_mppi.systems import ControlAffineSystem, KinematicArm, RigidBodySystem
-from torch_mppi.urdfs import packaged_urdf
 
 
 # -- errors -----------------------------------------------------------------------------------------
@@ -158,25 +156,11 @@ def build_system(cfg: DictConfig, device: torch.device, dtype: torch.dtype) -> C
 
 
 def build_urdf_arguments(node: DictConfig) -> dict[str, Any]:
-    """``system=urdf``'s robot: the URDF's text from ``system.urdf`` (a ``.urdf`` file's path, or a packaged name),
-    its ``actuated`` joints, ``end_link`` and ``upright`` pose, as :class:`RigidBodySystem`'s arguments."""
-    given = str(node.urdf)
-    path = Path(given).expanduser()
-    if path.suffix == ".urdf" or path.is_file():
-        try:
-            text = path.read_text()
-        except OSError as err:
-            raise _error(f"system.urdf={given} is not accepted: {err.strerror or err} ({path.resolve()}); "
-                         "a readable .urdf file's path, or a packaged name, is accepted") from err
-    else:
-        try:
-            text = packaged_urdf(given)
-        except ValueError as err:
-            raise _error(f"system.urdf={given} is not accepted: it is neither a file nor a packaged URDF ({err}); "
-                         "a .urdf file's path is accepted") from err
+    """``system=urdf``'s robot as :class:`RigidBodySystem`'s arguments: ``system.urdf`` (a ``.urdf`` file's path,
+    or a packaged name: the class reads it), its ``actuated`` joints, ``end_link`` and ``upright`` pose."""
     actuated = None if node.actuated is None else list(node.actuated)
     upright = None if node.upright is None else list(node.upright)
-    return {"urdf": text, "actuated": actuated, "end_link": node.end_link, "upright": upright}
+    return {"urdf": str(node.urdf), "actuated": actuated, "end_link": node.end_link, "upright": upright}
 
 
 FOOTER_MAX_STEPS = 20_000  # recording.footer=auto: a footer for episodes of at most this many control steps

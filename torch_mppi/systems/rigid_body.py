@@ -352,12 +352,22 @@ class RigidBodySystem(ControlAffineSystem):
 
 
 def _urdf_text(urdf: str) -> str:
-    """The URDF's text from a packaged name, a path or the text itself."""
+    """The URDF's text from a packaged name, a file's path or the text itself; a path that cannot be read, or a
+    name that is neither a file nor packaged, is refused in one line."""
     if urdf.lstrip().startswith("<"):
         return urdf
-    if Path(urdf).suffix == ".urdf" and Path(urdf).is_file():
-        return Path(urdf).read_text()
-    return packaged_urdf(urdf)
+    path = Path(urdf).expanduser()
+    if path.suffix == ".urdf" or path.is_file():
+        try:
+            return path.read_text()
+        except OSError as err:
+            raise ValueError(f"urdf={urdf} is not accepted: {err.strerror or err} ({path.resolve()}); a readable "
+                             ".urdf file's path, a packaged name or URDF text is accepted") from err
+    try:
+        return packaged_urdf(urdf)
+    except ValueError as err:
+        raise ValueError(f"urdf={urdf} is not accepted: it is neither a file nor a packaged URDF ({err}); a .urdf "
+                         "file's path or URDF text is accepted") from err
 
 
 def _all_joints(text: str) -> list[str]:
